@@ -1,0 +1,66 @@
+"""Exception hierarchy of amblab.
+
+Every error amblab raises on purpose derives from :class:`AmblabError`. Errors about
+user input also derive from :class:`ValueError` so that generic code catching
+``ValueError`` keeps working (python-control's ``control/exception.py`` is the model).
+Messages name the field, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "AmblabError",
+    "ScenarioError",
+    "ConfigError",
+    "SignalError",
+    "UnstableDesignError",
+    "SimulationError",
+    "TouchdownError",
+]
+
+
+class AmblabError(Exception):
+    """Base class of every error amblab raises on purpose."""
+
+
+class ConfigError(AmblabError, ValueError):
+    """A parameter given to an amblab function is out of range or of the wrong kind.
+
+    Parameters
+    ----------
+    field : str
+        Name of the offending field or argument (dotted path for nested fields).
+    value : object
+        The value that was given.
+    allowed : str
+        What would have been accepted.
+    """
+
+    def __init__(self, field: str, value: object, allowed: str):
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"{field} = {value!r} is not allowed: expected {allowed}")
+
+
+class ScenarioError(ConfigError):
+    """A scenario file (TOML) or scenario dictionary is invalid."""
+
+
+class SignalError(AmblabError, ValueError):
+    """A measured or recorded signal is unusable (NaN, too short, wrong shape)."""
+
+
+class UnstableDesignError(AmblabError):
+    """A design failed a stability certification.
+
+    The message says which check failed, where (speed, frequency) and by how much.
+    """
+
+
+class SimulationError(AmblabError):
+    """The simulation could not run or produced a non-finite state."""
+
+
+class TouchdownError(SimulationError):
+    """The rotor displacement left the air gap (touchdown bearing contact)."""

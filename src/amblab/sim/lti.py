@@ -1,0 +1,148 @@
+"""The independent path: a loop at frozen speed assembled as one python-control LTI system.
+
+Every block of a :class:`~amblab.sim.program.Program` is rebuilt as a python-control
+``StateSpace`` (the plant discretized by ``control.sample_system(..., "zoh")``, not by amblab's
+own ZOH code; time-varying biquads frozen at the given speed) and the blocks are connected by
+signal name with ``control.interconnect``. ``control.forced_response`` on the result must
+reproduce :func:`amblab.sim.simulate.simulate` at constant speed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import control
+import numpy as np
+
+from ..errors import ConfigError
+from .program import SPECIAL_SIGNALS, Program, _parse_ref
+
+__all__ = ["assemble_lti", "lti_response"]
+
+
+def _names(prog: Program, ref: str) -> list[str]:
+    name, lo, hi = _parse_ref(ref)
+    w = prog.width(name)
+    lo = 0 if lo is None else lo
+    hi = w if hi is None else hi
+    return [f"{name}__{i}" for i in range(lo, hi)]
+
+
+def _block_sys(prog: Program, spec, speed_hz: float, t_s: float) -> control.StateSpace:
+    dt = prog.dt
+    d = spec.data
+    if spec.kind == "plant":
+        grid = d["grid"]
+        if len(grid) == 1:
+            sc = d["systems"][0]
+        else:
+            hits = [i for i, g in enumerate(grid) if math.isclose(g, speed_hz, abs_tol=1e-12)]
+            if not hits:
+                raise ConfigError("speed_hz", speed_hz, f"a speed of the plant's grid {grid}")
+            sc = d["systems"][hits[0]]
+        sd = control.sample_system(control.ss(sc.A, sc.B, sc.C, 0 * sc.D), dt, method="zoh")
+        if np.any(np.asarray(sc.D) != 0):
+            # sampled output C x(t_k) + D u(t_k^-): one extra state holding the last input
+            n, m = sd.B.shape
+            a = np.block([[sd.A, np.zeros((n, m))], [np.zeros((m, n + m))]])
+            b = np.vstack([sd.B, np.eye(m)])
+            c = np.hstack([sd.C, sc.D])
+            sd = control.ss(a, b, c, np.zeros_like(sc.D), dt)
+        return sd
+    if spec.kind == "lti":
+        return d["sys"]
+    if spec.kind == "sum":
+        w = prog.width(spec.output)
+        dd = np.hstack([g * np.eye(w) for g in d["gains"]])
+        return control.ss([], [], [], dd, dt)
+    if spec.kind == "gain":
+        return control.ss([], [], [], d["K"], dt)
+    if spec.kind == "gate":
+        w = prog.width(spec.output)
+        on = d["t_on"] <= t_s < d["t_off"]
+        return control.ss([], [], [], np.eye(w) * (1.0 if on else 0.0), dt)
+    if spec.kind == "tvsos":
+        secs = d["sections"]
+        sys = None
+        for row in secs:
+            if int(row[0]) == 1:  # notch, Kang & Tsao (2016) Eq. 5 frozen at the speed
+                cw = math.cos(2 * math.pi * row[1] * speed_hz * dt)
+                num = [1.0, -2 * row[3] * cw, row[3] ** 2]
+                den = [1.0, -2 * row[2] * cw, row[2] ** 2]
+            else:
+                num = [row[1], row[2], row[3]]
+                den = [1.0, row[4], row[5]]
+            sec = control.tf(num, den, dt)
+            sys = sec if sys is None else sys * sec
+        w = prog.width(spec.output)
+        one = control.ss(sys)
+        return control.append(*([one] * w)) if w > 1 else one
+    raise ConfigError(f"block {spec.name}.kind", spec.kind,
+                      "a block that is LTI at constant speed (not angle-triggered)")
+
+
+def assemble_lti(prog: Program, speed_hz: float = 0.0, *, outputs: Sequence[str] | None = None,
+                 t_s: float = math.inf) -> control.StateSpace:
+    """The loop at constant speed as one discrete python-control system.
+
+    Parameters
+    ----------
+    prog : Program
+    speed_hz : float
+        Frozen rotor speed [Hz] (true and measured).
+    outputs : sequence of str, optional
+        Signals to expose as outputs (default: every block output).
+    t_s : float
+        Time [s] at which gates are evaluated (default: after every switch-on).
+
+    Returns
+    -------
+    control.StateSpace
+        Inputs: the exogenous signals (channels in declaration order), outputs: ``outputs``.
+    """
+    systems = []
+    for spec in prog.specs:
+        for r in spec.inputs:
+            if _parse_ref(r)[0] in SPECIAL_SIGNALS:
+                raise ConfigError(f"block {spec.name}.inputs", r,
+                                  "no built-in time/speed/angle signal in an LTI check")
+        sys = _block_sys(prog, spec, speed_hz, t_s)
+        inputs = [n for r in spec.inputs for n in _names(prog, r)]
+        outs = _names(prog, spec.output)
+        systems.append(control.ss(sys.A, sys.B, sys.C, sys.D, prog.dt, inputs=inputs,
+                                  outputs=outs, name=spec.name.replace(":", "_")))
+    exo_names = [n for e in prog.exogenous for n in _names(prog, e)]
+    if outputs is None:
+        outputs = [s.output for s in prog.specs]
+    out_names = [n for o in outputs for n in _names(prog, o)]
+    return control.interconnect(systems, inputs=exo_names, outputs=out_names,
+                                check_unused=False)
+
+
+def lti_response(prog: Program, exo: dict[str, np.ndarray], speed_hz: float = 0.0, *,
+                 outputs: Sequence[str] | None = None) -> dict[str, np.ndarray]:
+    """``control.forced_response`` of :func:`assemble_lti` with the same exogenous inputs.
+
+    Returns
+    -------
+    dict
+        Signal name -> array ``(n_steps, width)``.
+    """
+    if outputs is None:
+        outputs = [s.output for s in prog.specs]
+    sys = assemble_lti(prog, speed_hz, outputs=outputs)
+    cols = []
+    for name in prog.exogenous:
+        arr = np.asarray(exo[name], float)
+        cols.append(arr[:, None] if arr.ndim == 1 else arr)
+    u = np.hstack(cols).T
+    n = u.shape[1]
+    resp = control.forced_response(sys, T=np.arange(n) * prog.dt, U=u)
+    y = np.atleast_2d(resp.outputs)
+    out, pos = {}, 0
+    for name in outputs:
+        w = prog.width(name)
+        out[name] = y[pos : pos + w].T
+        pos += w
+    return out

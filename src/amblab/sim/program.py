@@ -1,0 +1,581 @@
+"""Loop assembly: named signals and blocks -> a flat program for the compiled kernel.
+
+A :class:`LoopBuilder` collects blocks that read and write *named signals* (vectors of a fixed
+width). :meth:`LoopBuilder.build` checks the wiring (every signal written exactly once, no
+algebraic loop), splits block-diagonal state-space blocks into independent pieces (so a 4-axis
+decoupled controller costs four small products, not one dense one), orders the output phase
+and lays everything out as flat arrays for :func:`amblab.sim.kernel.run_kernel`.
+
+Signal references may select channels: ``"y"``, ``"y[2]"``, ``"y[0:2]"``.
+Built-in signals: ``t_s`` [s], ``speed_hz`` and ``theta_rad`` (true rotor speed [Hz] and angle
+[rad], used by speed-dependent plants), ``speed_meas_hz`` and ``theta_meas_rad`` (measured,
+used by time-varying and angle-triggered controller blocks).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+
+from ..errors import ConfigError
+from ..systems import as_statespace, is_discrete, zoh_matrices
+from . import kernel as K
+
+__all__ = ["LoopBuilder", "Program", "BlockSpec", "SPECIAL_SIGNALS", "block_components"]
+
+SPECIAL_SIGNALS = {
+    "t_s": K.SIG_T,
+    "speed_hz": K.SIG_SPEED,
+    "theta_rad": K.SIG_THETA,
+    "speed_meas_hz": K.SIG_SPEED_MEAS,
+    "theta_meas_rad": K.SIG_THETA_MEAS,
+}
+
+_REF = re.compile(r"^([A-Za-z_][\w.]*)(?:\[(\d+)(?::(\d+))?\])?$")
+
+
+@dataclass
+class BlockSpec:
+    """High-level description of one block (kept for the python-control cross-check).
+
+    Attributes
+    ----------
+    kind : str
+        ``plant``, ``lti``, ``sum``, ``gain``, ``gate``, ``tvsos`` or ``angle_lti``.
+    name : str
+        Block name (unique).
+    inputs : list of str
+        Signal references, concatenated to form the block input.
+    output : str
+        Name of the signal the block writes.
+    data : dict
+        Kind-specific data (system, gains, times, sections).
+    """
+
+    kind: str
+    name: str
+    inputs: list[str]
+    output: str
+    data: dict = field(default_factory=dict)
+
+
+@dataclass
+class Program:
+    """A built loop: flat arrays for the kernel plus the signal map.
+
+    Attributes
+    ----------
+    dt : float
+        Sample period [s].
+    signals : dict
+        Signal name -> (first index, width) in the signal vector.
+    exogenous : list of str
+        Exogenous signal names in declaration order.
+    specs : list of BlockSpec
+        The blocks as declared.
+    arrays : dict
+        Kernel arrays (ops, feed, order, in_ptr, ...); ``state0`` is the initial state.
+    state_slices : dict
+        Block name -> list of (start, stop) state ranges (one per split piece).
+    scratch_size : int
+        Size of the kernel's scratch vector.
+    """
+
+    dt: float
+    signals: dict[str, tuple[int, int]]
+    exogenous: list[str]
+    specs: list[BlockSpec]
+    arrays: dict[str, np.ndarray]
+    state_slices: dict[str, list[tuple[int, int]]]
+    scratch_size: int
+
+    @property
+    def n_signals(self) -> int:
+        """Length of the signal vector."""
+        return max((o + w for o, w in self.signals.values()), default=K.N_SPECIAL)
+
+    def width(self, name: str) -> int:
+        """Width of a signal."""
+        return self.signals[name][1]
+
+    def index(self, ref: str) -> np.ndarray:
+        """Signal-vector indices of a signal reference such as ``"y[1:3]"``."""
+        name, lo, hi = _parse_ref(ref)
+        if name not in self.signals:
+            raise ConfigError("signal", ref, f"one of {sorted(self.signals)}")
+        off, w = self.signals[name]
+        lo = 0 if lo is None else lo
+        hi = w if hi is None else hi
+        if not 0 <= lo < hi <= w:
+            raise ConfigError("signal", ref, f"channels within 0..{w - 1}")
+        return np.arange(off + lo, off + hi, dtype=np.int64)
+
+
+def _parse_ref(ref: str) -> tuple[str, int | None, int | None]:
+    m = _REF.match(ref.strip()) if isinstance(ref, str) else None
+    if m is None:
+        raise ConfigError("signal", ref, 'a signal name, optionally "name[i]" or "name[i:j]"')
+    name, a, b = m.group(1), m.group(2), m.group(3)
+    if a is None:
+        return name, None, None
+    lo = int(a)
+    hi = int(b) if b is not None else lo + 1
+    return name, lo, hi
+
+
+def block_components(a, b, c, d, tol: float = 0.0):
+    """Independent pieces of a state-space model (connected components of its sparsity graph).
+
+    Parameters
+    ----------
+    a, b, c, d : array_like
+        State-space matrices (``d`` of shape (p, m)).
+    tol : float
+        Entries with ``|value| <= tol`` count as structural zeros.
+
+    Returns
+    -------
+    list of (states, inputs, outputs)
+        Index arrays of each piece; inputs that drive nothing are dropped, outputs that
+        depend on nothing form a piece with no state and no input (a constant zero).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> parts = block_components(np.diag([1.0, 2.0]), np.eye(2), np.eye(2), np.zeros((2, 2)))
+    >>> len(parts)
+    2
+    """
+    a, b, c, d = (np.atleast_2d(np.asarray(x, float)) for x in (a, b, c, d))
+    n = a.shape[0] if a.size else 0
+    m = d.shape[1]
+    p = d.shape[0]
+    parent = list(range(n + m + p))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    def union(i, j):
+        ri, rj = find(i), find(j)
+        if ri != rj:
+            parent[ri] = rj
+
+    if n:
+        for i, j in zip(*np.nonzero(np.abs(a) > tol), strict=True):
+            union(i, j)
+        for i, j in zip(*np.nonzero(np.abs(b) > tol), strict=True):
+            union(i, n + j)
+        for i, j in zip(*np.nonzero(np.abs(c) > tol), strict=True):
+            union(n + m + i, j)
+    for i, j in zip(*np.nonzero(np.abs(d) > tol), strict=True):
+        union(n + m + i, n + j)
+    groups: dict[int, list[int]] = {}
+    for node in range(n + m + p):
+        groups.setdefault(find(node), []).append(node)
+    parts = []
+    for nodes in groups.values():
+        outs = [v - n - m for v in nodes if v >= n + m]
+        if not outs:
+            continue
+        sts = [v for v in nodes if v < n]
+        ins = [v - n for v in nodes if n <= v < n + m]
+        parts.append((np.array(sts, int), np.array(ins, int), np.array(outs, int)))
+    parts.sort(key=lambda t: t[2][0])
+    return parts
+
+
+class LoopBuilder:
+    """Collects blocks and signals of a sampled-data loop.
+
+    Parameters
+    ----------
+    dt : float
+        Controller sample period [s], > 0.
+
+    Examples
+    --------
+    >>> import control
+    >>> b = LoopBuilder(1e-3)
+    >>> b.signal("r", 1)
+    >>> b.plant("P", control.tf([1.0], [1.0, 1.0]), u=["u"], y="y")
+    >>> b.sum("e", [("r", 1.0), ("y", -1.0)])
+    >>> b.lti("C", control.ss([], [], [], [[2.0]], 1e-3), u="e", y="u")
+    >>> prog = b.build()
+    >>> prog.width("y")
+    1
+    """
+
+    def __init__(self, dt: float):
+        dt = float(dt)
+        if not (math.isfinite(dt) and dt > 0):
+            raise ConfigError("dt_s", dt, "a sample period > 0 [s]")
+        self.dt = dt
+        self.specs: list[BlockSpec] = []
+        self._exo: dict[str, int] = {}
+
+    # -- declarations -------------------------------------------------------------------------
+    def _add(self, spec: BlockSpec) -> None:
+        if any(s.name == spec.name for s in self.specs):
+            raise ConfigError("block.name", spec.name, "a name not used by another block")
+        self.specs.append(spec)
+
+    def signal(self, name: str, width: int) -> None:
+        """Declare an exogenous signal (its samples are given to :func:`simulate`)."""
+        if name in SPECIAL_SIGNALS or name in self._exo:
+            raise ConfigError("signal", name, "a name not already declared or built in")
+        if int(width) < 1:
+            raise ConfigError(f"signal {name}.width", width, "an integer >= 1")
+        self._exo[name] = int(width)
+
+    def plant(self, name: str, sys, u: str | Sequence[str], y: str,
+              speed_grid_hz: Sequence[float] | None = None) -> None:
+        """Continuous plant, propagated exactly under zero-order hold between ticks.
+
+        Parameters
+        ----------
+        name : str
+            Block name.
+        sys : control.StateSpace, TransferFunction, callable or object with ``statespace``
+            A continuous LTI system, or for a speed-dependent plant a callable
+            ``speed_hz -> StateSpace`` (or an object with ``statespace(speed_hz)``).
+        u : str or list of str
+            Input signal references, concatenated (control inputs then disturbances).
+        y : str
+            Output signal name; sampled output ``C x(t_k) + D u(t_k^-)``.
+        speed_grid_hz : sequence of float, optional
+            Speeds [Hz] at which a speed-dependent plant is tabulated; ``Phi`` and ``Gamma``
+            are interpolated linearly in the true speed between grid points.
+        """
+        fn: Callable | None = None
+        if hasattr(sys, "statespace"):
+            fn = sys.statespace if getattr(sys, "speed_dependent", True) else None
+            if fn is None:
+                sys = sys.statespace(0.0)
+        elif callable(sys) and not isinstance(sys, control.LTI):
+            fn = sys
+        if fn is None:
+            grid = [0.0]
+            systems = [as_statespace(sys, field=f"plant {name}")]
+        else:
+            if speed_grid_hz is None or len(speed_grid_hz) < 1:
+                raise ConfigError(f"plant {name}.speed_grid_hz", speed_grid_hz,
+                                  "a list of speeds [Hz] for a speed-dependent plant")
+            grid = sorted(float(s) for s in speed_grid_hz)
+            if len(set(grid)) != len(grid) or not all(map(math.isfinite, grid)):
+                raise ConfigError(f"plant {name}.speed_grid_hz", speed_grid_hz,
+                                  "distinct finite speeds [Hz]")
+            systems = [as_statespace(fn(s), field=f"plant {name}") for s in grid]
+        for s in systems:
+            if is_discrete(s):
+                raise ConfigError(f"plant {name}.dt", s.dt, "a continuous-time plant (dt = 0)")
+            if s.A.shape != systems[0].A.shape or s.D.shape != systems[0].D.shape:
+                raise ConfigError(f"plant {name}", "shape change over speed",
+                                  "the same state/input/output sizes at every speed")
+        u = [u] if isinstance(u, str) else list(u)
+        self._add(BlockSpec("plant", name, u, y, {"grid": grid, "systems": systems}))
+
+    def lti(self, name: str, sys, u: str | Sequence[str], y: str) -> None:
+        """Discrete LTI block ``x+ = A x + B u, y = C x + D u`` (sample period = ``dt``)."""
+        ss = as_statespace(sys, dt=self.dt, field=f"block {name}")
+        if not is_discrete(ss) or not math.isclose(float(ss.dt), self.dt, rel_tol=1e-9):
+            raise ConfigError(f"block {name}.dt", ss.dt, f"a discrete system with dt = {self.dt}")
+        u = [u] if isinstance(u, str) else list(u)
+        self._add(BlockSpec("lti", name, u, y, {"sys": ss}))
+
+    def sum(self, y: str, terms: Sequence[tuple[str, float]]) -> None:
+        """``y = sum_j g_j u_j`` over signals of equal width."""
+        if not terms:
+            raise ConfigError(f"sum {y}.terms", terms, "at least one (signal, gain) pair")
+        gains = [float(g) for _, g in terms]
+        self._add(BlockSpec("sum", f"sum:{y}", [t for t, _ in terms], y, {"gains": gains}))
+
+    def gain(self, name: str, k, u: str | Sequence[str], y: str) -> None:
+        """Static matrix gain ``y = K u``."""
+        k = np.atleast_2d(np.asarray(k, float))
+        u = [u] if isinstance(u, str) else list(u)
+        self._add(BlockSpec("gain", name, u, y, {"K": k}))
+
+    def gate(self, y: str, u: str, t_on_s: float, t_off_s: float = math.inf) -> None:
+        """``y = u`` for ``t_on_s <= t < t_off_s``, else 0 (a plug-in switched on at a time)."""
+        if not math.isfinite(t_on_s) or t_on_s < 0 or not t_off_s > t_on_s:
+            raise ConfigError(f"gate {y}.t_on_s", (t_on_s, t_off_s),
+                              "0 <= t_on_s < t_off_s [s]")
+        self._add(BlockSpec("gate", f"gate:{y}", [u], y, {"t_on": t_on_s, "t_off": t_off_s}))
+
+    def tv_sos(self, name: str, u: str, y: str, sections: Sequence[dict]) -> None:
+        """SISO cascade of biquads whose coefficients follow the measured speed every tick.
+
+        Each section is ``{"kind": "notch", "order": n, "rho": r, "beta": b}`` (Kang & Tsao
+        (2016) Eq. 5 at ``n * speed_meas_hz``) or ``{"kind": "fixed", "sos": [b0, b1, b2, 1,
+        a1, a2]}``. The state (direct form II transposed) is kept across coefficient changes.
+        A multi-channel input gets one independent cascade per channel.
+        """
+        secs = []
+        for i, s in enumerate(sections):
+            kind = s.get("kind")
+            if kind == "notch":
+                rho, beta, order = float(s["rho"]), float(s["beta"]), float(s["order"])
+                if not (0 <= rho < 1 and 0 <= beta <= 1):
+                    raise ConfigError(f"{name}.sections[{i}]", (rho, beta),
+                                      "0 <= rho < 1 and 0 <= beta <= 1")
+                secs.append([K.SOS_NOTCH, order, rho, beta, 0.0, 0.0, 0.0, 0.0])
+            elif kind == "fixed":
+                c = np.asarray(s["sos"], float)
+                if c.shape != (6,) or c[3] == 0:
+                    raise ConfigError(f"{name}.sections[{i}].sos", c.tolist(),
+                                      "[b0, b1, b2, a0, a1, a2] with a0 != 0")
+                c = c / c[3]
+                secs.append([K.SOS_FIXED, c[0], c[1], c[2], c[4], c[5], 0.0, 0.0])
+            else:
+                raise ConfigError(f"{name}.sections[{i}].kind", kind, '"notch" or "fixed"')
+        self._add(BlockSpec("tvsos", name, [u], y, {"sections": np.array(secs, float)}))
+
+    def angle_lti(self, name: str, sys, u: str | Sequence[str], y: str, events_per_rev: int,
+                  min_speed_hz: float = 0.0) -> None:
+        """Discrete LTI block advanced on rotor-angle events, output held between events.
+
+        Fires once each time the measured angle crosses a multiple of ``2 pi / N``
+        (``N = events_per_rev``), several times in one tick if several crossings occurred.
+        Below ``min_speed_hz`` (absolute) or in reverse rotation it does not fire: state and
+        output are held and the event counter follows the angle.
+        """
+        ss = as_statespace(sys, dt=1.0, field=f"block {name}")
+        if int(events_per_rev) < 1:
+            raise ConfigError(f"{name}.events_per_rev", events_per_rev, "an integer >= 1")
+        if not (math.isfinite(min_speed_hz) and min_speed_hz >= 0):
+            raise ConfigError(f"{name}.min_speed_hz", min_speed_hz, "a speed >= 0 [Hz]")
+        u = [u] if isinstance(u, str) else list(u)
+        self._add(BlockSpec("angle_lti", name, u, y,
+                            {"sys": ss, "N": int(events_per_rev), "min_speed": min_speed_hz}))
+
+    # -- build --------------------------------------------------------------------------------
+    def build(self) -> Program:
+        """Check the wiring and lay the loop out for the kernel."""
+        return _build(self)
+
+
+def _out_width(spec: BlockSpec, widths: dict[str, int]) -> int:
+    d = spec.data
+    if spec.kind == "plant":
+        return d["systems"][0].noutputs
+    if spec.kind in ("lti", "angle_lti"):
+        return d["sys"].noutputs
+    if spec.kind == "gain":
+        return d["K"].shape[0]
+    return sum(_ref_width(r, widths) for r in spec.inputs[:1])
+
+
+def _ref_width(ref: str, widths: dict[str, int]) -> int:
+    name, lo, hi = _parse_ref(ref)
+    if name not in widths:
+        raise KeyError(name)
+    return widths[name] if lo is None else hi - lo
+
+
+def _build(bld: LoopBuilder) -> Program:
+    widths: dict[str, int] = {k: 1 for k in SPECIAL_SIGNALS}
+    widths.update(bld._exo)
+    producer: dict[str, str] = {}
+    for s in bld.specs:
+        if s.output in widths or s.output in producer:
+            raise ConfigError(f"block {s.name}.output", s.output,
+                              "a signal written by no other block and not exogenous")
+        producer[s.output] = s.name
+    # widths of block outputs, resolved iteratively (sum/gate take the width of their input)
+    pending = list(bld.specs)
+    for _ in range(len(pending) + 1):
+        rest = []
+        for s in pending:
+            try:
+                widths[s.output] = _out_width(s, widths)
+            except KeyError:
+                rest.append(s)
+        pending = rest
+        if not pending:
+            break
+    for s in pending:
+        for r in s.inputs:
+            name = _parse_ref(r)[0]
+            if name not in widths and name not in producer:
+                raise ConfigError(f"block {s.name}.inputs", r,
+                                  f"a declared signal, one of {sorted(widths)}")
+    if pending:
+        raise ConfigError("loop", [s.name for s in pending], "resolvable signal widths")
+
+    # signal layout: specials first, then exogenous, then block outputs in declaration order
+    signals: dict[str, tuple[int, int]] = {k: (v, 1) for k, v in SPECIAL_SIGNALS.items()}
+    off = K.N_SPECIAL
+    for name in list(bld._exo) + [s.output for s in bld.specs]:
+        signals[name] = (off, widths[name])
+        off += widths[name]
+    prog = Program(bld.dt, signals, list(bld._exo), list(bld.specs), {}, {}, 0)
+
+    # check input references and widths
+    for s in bld.specs:
+        for r in s.inputs:
+            prog.index(r)
+        nin = sum(len(prog.index(r)) for r in s.inputs)
+        _check_input_width(s, nin, prog)
+
+    pieces = []  # (spec index, op, feed, in_idx, out_idx, par, ipar, state0)
+    for bi, s in enumerate(bld.specs):
+        in_idx = np.concatenate([prog.index(r) for r in s.inputs])
+        out_idx = prog.index(s.output)
+        for piece in _lower(s, in_idx, out_idx, bld.dt):
+            pieces.append((bi, *piece))
+    prog.arrays, prog.state_slices, prog.scratch_size = _layout(pieces, bld.specs, producer,
+                                                                 prog)
+    return prog
+
+
+def _check_input_width(s: BlockSpec, nin: int, prog: Program) -> None:
+    d = s.data
+    if s.kind == "plant":
+        need = d["systems"][0].ninputs
+    elif s.kind in ("lti", "angle_lti"):
+        need = d["sys"].ninputs
+    elif s.kind == "gain":
+        need = d["K"].shape[1]
+    elif s.kind == "sum":
+        w = prog.width(s.output)
+        for r in s.inputs:
+            if len(prog.index(r)) != w:
+                raise ConfigError(f"{s.name}.inputs", r, f"width {w} like the other terms")
+        return
+    else:
+        return
+    if nin != need:
+        raise ConfigError(f"block {s.name}.inputs", s.inputs, f"{need} input channels, got {nin}")
+
+
+def _lower(s: BlockSpec, in_idx: np.ndarray, out_idx: np.ndarray, dt: float):
+    """Yield kernel pieces (op, feed, in_idx, out_idx, par, ipar, state0) of one block."""
+    d = s.data
+    f64 = np.float64
+    if s.kind == "plant":
+        systems = d["systems"]
+        grid = np.asarray(d["grid"], f64)
+        mats = []
+        for ss in systems:
+            a, b = np.asarray(ss.A, f64), np.asarray(ss.B, f64)
+            phi, gam = zoh_matrices(a, b, dt)
+            mats.append((phi, gam, np.asarray(ss.C, f64), np.asarray(ss.D, f64)))
+        # sparsity union over the speed grid, then one piece per independent part
+        pat = [sum(np.abs(m[i]) for m in mats) for i in range(4)]
+        for sts, ins, outs in block_components(*pat):
+            phis = np.concatenate([m[0][np.ix_(sts, sts)].ravel() for m in mats])
+            gams = np.concatenate([m[1][np.ix_(sts, ins)].ravel() for m in mats])
+            c = mats[0][2][np.ix_(outs, sts)].ravel()
+            dd = mats[0][3][np.ix_(outs, ins)].ravel()
+            par = np.concatenate([grid, phis, gams, c, dd])
+            ipar = np.array([len(sts), len(ins), len(outs), len(grid)], np.int64)
+            yield (K.OP_PLANT, 0, in_idx[ins], out_idx[outs], par, ipar,
+                   np.zeros(len(sts) + len(ins)))
+    elif s.kind in ("lti", "angle_lti"):
+        ss = d["sys"]
+        a, b, c, dd = (np.asarray(m, f64) for m in (ss.A, ss.B, ss.C, ss.D))
+        if s.kind == "angle_lti":
+            # one piece: the event counter and held output belong to the whole block
+            sts = np.arange(a.shape[0])
+            par = np.concatenate([a.ravel(), b.ravel(), c.ravel(), dd.ravel(),
+                                  [d["min_speed"]]])
+            ipar = np.array([len(sts), b.shape[1], d["N"], 1], np.int64)
+            st0 = np.concatenate([np.zeros(len(sts) + c.shape[0]), [-1e300]])
+            yield (K.OP_ANGLE_LTI, 1, in_idx, out_idx, par, ipar, st0)
+            return
+        for sts, ins, outs in block_components(a, b, c, dd):
+            dsub = dd[np.ix_(outs, ins)]
+            feed = int(np.any(dsub != 0))
+            par = np.concatenate([a[np.ix_(sts, sts)].ravel(), b[np.ix_(sts, ins)].ravel(),
+                                  c[np.ix_(outs, sts)].ravel(), dsub.ravel()])
+            ipar = np.array([len(sts), len(ins), len(outs), feed], np.int64)
+            yield (K.OP_LTI, feed, in_idx[ins], out_idx[outs], par, ipar, np.zeros(len(sts)))
+    elif s.kind == "sum":
+        g = np.asarray(d["gains"], f64)
+        yield (K.OP_SUM, 1, in_idx, out_idx, g, np.array([len(g)], np.int64), np.zeros(0))
+    elif s.kind == "gain":
+        yield (K.OP_GAIN, 1, in_idx, out_idx, d["K"].ravel().astype(f64),
+               np.zeros(1, np.int64), np.zeros(0))
+    elif s.kind == "gate":
+        yield (K.OP_GATE, 1, in_idx, out_idx, np.array([d["t_on"], d["t_off"]], f64),
+               np.zeros(1, np.int64), np.zeros(0))
+    elif s.kind == "tvsos":
+        secs = d["sections"]
+        for ch in range(len(in_idx)):
+            yield (K.OP_TVSOS, 1, in_idx[ch : ch + 1], out_idx[ch : ch + 1], secs.ravel(),
+                   np.array([len(secs)], np.int64), np.zeros(2 * len(secs)))
+    else:  # pragma: no cover - guarded by the builder methods
+        raise ConfigError("block.kind", s.kind, "a known block kind")
+
+
+def _layout(pieces, specs, producer, prog):
+    """Order the output phase and concatenate the pieces into flat arrays."""
+    npc = len(pieces)
+    # which piece writes each signal index; piece = (spec, op, feed, in, out, par, ipar, x0)
+    writer = {}
+    for pi, pc in enumerate(pieces):
+        for i in pc[4]:
+            writer[int(i)] = pi
+    # dependencies: a feedthrough piece needs the writers of its inputs to have run first
+    deps = [set() for _ in range(npc)]
+    for pi, pc in enumerate(pieces):
+        if pc[2]:
+            for i in pc[3]:
+                w = writer.get(int(i))
+                if w is not None:
+                    deps[pi].add(w)
+    order, state = [], [0] * npc  # 0 new, 1 visiting, 2 done
+
+    def visit(p, path):
+        if state[p] == 2:
+            return
+        if state[p] == 1:
+            names = [specs[pieces[q][0]].name for q in path[path.index(p):]]
+            raise ConfigError("loop", " -> ".join(names),
+                              "no algebraic loop: close loops through a block without "
+                              "direct feedthrough (plant, strictly proper filter)")
+        state[p] = 1
+        for q in sorted(deps[p]):
+            visit(q, path + [q])
+        state[p] = 2
+        order.append(p)
+
+    # blocks without feedthrough first (their outputs come from state alone)
+    for p in sorted(range(npc), key=lambda q: (pieces[q][2], q)):
+        visit(p, [p])
+
+    def cat(items, dtype):
+        ptr = np.zeros(len(items) + 1, np.int64)
+        for i, it in enumerate(items):
+            ptr[i + 1] = ptr[i] + len(it)
+        flat = np.concatenate(items).astype(dtype) if items else np.zeros(0, dtype)
+        return ptr, flat
+
+    in_ptr, in_idx = cat([pc[3] for pc in pieces], np.int64)
+    out_ptr, out_idx = cat([pc[4] for pc in pieces], np.int64)
+    p_ptr, par = cat([pc[5] for pc in pieces], np.float64)
+    q_ptr, ipar = cat([pc[6] for pc in pieces], np.int64)
+    s_ptr, state0 = cat([pc[7] for pc in pieces], np.float64)
+    scratch = 4
+    for pc in pieces:
+        scratch = max(scratch, len(pc[3]) + len(pc[4]) + len(pc[7]) + 2)
+    slices: dict[str, list[tuple[int, int]]] = {}
+    for pi, pc in enumerate(pieces):
+        slices.setdefault(specs[pc[0]].name, []).append((int(s_ptr[pi]), int(s_ptr[pi + 1])))
+    arrays = {
+        "ops": np.array([pc[1] for pc in pieces], np.int64),
+        "feed": np.array([pc[2] for pc in pieces], np.int64),
+        "order": np.array(order, np.int64),
+        "in_ptr": in_ptr, "in_idx": in_idx, "out_ptr": out_ptr, "out_idx": out_idx,
+        "p_ptr": p_ptr, "par": par, "q_ptr": q_ptr, "ipar": ipar, "s_ptr": s_ptr,
+        "state0": state0,
+    }
+    return arrays, slices, scratch

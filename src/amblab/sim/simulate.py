@@ -1,0 +1,168 @@
+"""Run a built :class:`~amblab.sim.program.Program` with the compiled kernel."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConfigError, SignalError, SimulationError
+from . import kernel as K
+from .program import Program
+
+__all__ = ["simulate", "SimState", "initial_state"]
+
+CHECK_EVERY = 1000  # ticks between checks of the state for NaN/inf
+
+
+@dataclass
+class SimState:
+    """Explicit state of a run between chunks: block states and the signal vector."""
+
+    state: np.ndarray
+    sig: np.ndarray
+
+
+def initial_state(prog: Program, initial: Mapping[str, np.ndarray] | None = None) -> SimState:
+    """Zero initial state, optionally with the state of named blocks set.
+
+    Parameters
+    ----------
+    prog : Program
+    initial : mapping, optional
+        Block name -> initial state vector (its length must match the block's states, in
+        the order of the block's split pieces).
+    """
+    st = prog.arrays["state0"].copy()
+    for name, x0 in (initial or {}).items():
+        if name not in prog.state_slices:
+            raise ConfigError("initial", name, f"a block with state, one of "
+                              f"{sorted(prog.state_slices)}")
+        x0 = np.asarray(x0, float).ravel()
+        pos = 0
+        for a, b in prog.state_slices[name]:
+            st[a:b] = x0[pos : pos + (b - a)]
+            pos += b - a
+    return SimState(st, np.zeros(prog.n_signals))
+
+
+def _series(name: str, x, n: int, default: float | np.ndarray | None) -> np.ndarray:
+    if x is None:
+        if default is None:
+            raise ConfigError(name, None, f"an array of {n} samples")
+        x = default
+    arr = np.asarray(x, float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ConfigError(name, arr.shape, f"shape ({n},)")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        raise SignalError(f"{name} has a non-finite value at sample {int(np.argmax(bad))}")
+    return np.ascontiguousarray(arr)
+
+
+def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | None = None,
+             speed_hz=None, theta_rad=None, speed_meas_hz=None, theta_meas_rad=None,
+             record: Sequence[str] | None = None, state: SimState | None = None,
+             progress: Callable[[int, int], None] | None = None,
+             chunk_steps: int | None = None) -> dict[str, np.ndarray]:
+    """Simulate ``n_steps`` ticks of a loop.
+
+    Parameters
+    ----------
+    prog : Program
+        Built loop.
+    n_steps : int
+        Number of ticks, at ``t_k = k dt``.
+    exo : mapping
+        Exogenous signal name -> array ``(n_steps, width)`` (or ``(n_steps,)`` for width 1).
+    speed_hz, theta_rad : array_like or float
+        True rotor speed [Hz] and angle [rad] at the ticks (default 0).
+    speed_meas_hz, theta_meas_rad : array_like, optional
+        Measured speed and angle (default: the true ones).
+    record : sequence of str, optional
+        Signals to record (default: every block output and exogenous signal).
+    state : SimState, optional
+        State to start from; it is advanced in place (explicit state for chunked runs).
+    progress : callable, optional
+        ``progress(done_steps, n_steps)`` called between chunks.
+    chunk_steps : int, optional
+        Ticks per kernel call (default: about 0.5 s of wall time).
+
+    Returns
+    -------
+    dict
+        Signal name -> array ``(n_steps, width)``; also ``"t_s"``.
+
+    Raises
+    ------
+    SimulationError
+        If the state becomes non-finite (an unstable loop), naming the time.
+    """
+    n_steps = int(n_steps)
+    if n_steps < 1:
+        raise ConfigError("n_steps", n_steps, "an integer >= 1")
+    a = prog.arrays
+    exo = dict(exo or {})
+    unknown = set(exo) - set(prog.exogenous)
+    if unknown:
+        raise ConfigError("exo", sorted(unknown), f"exogenous signals among {prog.exogenous}")
+    cols, idx = [], []
+    for name in prog.exogenous:
+        w = prog.width(name)
+        if name not in exo:
+            raise ConfigError(f"exo.{name}", None, f"an array of shape ({n_steps}, {w})")
+        arr = np.asarray(exo[name], float)
+        if arr.ndim == 1 and w == 1:
+            arr = arr[:, None]
+        if arr.shape != (n_steps, w):
+            raise ConfigError(f"exo.{name}", arr.shape, f"shape ({n_steps}, {w})")
+        if not np.all(np.isfinite(arr)):
+            bad = np.argwhere(~np.isfinite(arr))[0]
+            raise SignalError(f"exogenous signal {name!r} channel {int(bad[1])} is not finite "
+                              f"at sample {int(bad[0])} (t = {bad[0] * prog.dt:.6g} s)")
+        cols.append(arr)
+        idx.append(prog.index(name))
+    exo_arr = np.ascontiguousarray(np.hstack(cols)) if cols else np.zeros((n_steps, 0))
+    exo_idx = np.concatenate(idx).astype(np.int64) if idx else np.zeros(0, np.int64)
+    speed = _series("speed_hz", speed_hz, n_steps, 0.0)
+    theta = _series("theta_rad", theta_rad, n_steps, 0.0)
+    speed_m = _series("speed_meas_hz", speed_meas_hz, n_steps, speed)
+    theta_m = _series("theta_meas_rad", theta_meas_rad, n_steps, theta)
+
+    if record is None:
+        record = list(prog.exogenous) + [s.output for s in prog.specs]
+    rec_slices, rec_idx = {}, []
+    pos = 0
+    for name in record:
+        ii = prog.index(name)
+        rec_slices[name] = (pos, pos + len(ii))
+        rec_idx.append(ii)
+        pos += len(ii)
+    rec_idx_arr = np.concatenate(rec_idx).astype(np.int64) if rec_idx else np.zeros(0, np.int64)
+    rec = np.zeros((n_steps, len(rec_idx_arr)))
+
+    st = state if state is not None else initial_state(prog)
+    scratch = np.zeros(prog.scratch_size + 8)
+    if chunk_steps is None:
+        chunk_steps = max(1, int(0.5 / prog.dt))
+    k = 0
+    while k < n_steps:
+        k1 = min(n_steps, k + chunk_steps)
+        bad = K.run_kernel(k, k1, prog.dt, 0.0, st.sig, st.state, a["ops"], a["feed"], a["order"],
+                           a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"], a["p_ptr"],
+                           a["par"], a["q_ptr"], a["ipar"], a["s_ptr"], exo_arr, exo_idx,
+                           speed, theta, speed_m, theta_m, rec_idx_arr, rec, scratch,
+                           CHECK_EVERY)
+        if bad >= 0:
+            raise SimulationError(
+                f"the loop state became non-finite by t = {bad * prog.dt:.6g} s (tick {bad}): "
+                "the loop as simulated is unstable; certify the design before simulating")
+        k = k1
+        if progress is not None:
+            progress(k, n_steps)
+    out = {name: rec[:, a_:b_] for name, (a_, b_) in rec_slices.items()}
+    out["t_s"] = np.arange(n_steps) * prog.dt
+    return out
