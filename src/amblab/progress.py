@@ -1,0 +1,228 @@
+"""A small, dependency-free progress bar for long simulations.
+
+:class:`Progress` stays silent for runs shorter than ``min_seconds``; after that it shows a bar
+with percent, simulated/total, elapsed time and estimated time to go. On a terminal the line is
+rewritten in place (``\\r``); when the stream is not a terminal (a log file, CI) it prints an
+occasional full line instead (every 10 % or every 30 s), so logs stay short.
+
+An instance is also a callback ``progress(done_steps, total_steps)``, the form the runner calls.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import time
+from collections.abc import Callable
+from typing import TextIO
+
+from .errors import ConfigError
+
+__all__ = ["Progress", "format_duration"]
+
+_BAR_WIDTH = 20
+_TTY_REFRESH_S = 0.1  # rewrite a terminal line at most 10 times a second
+_LOG_EVERY_FRACTION = 0.1  # not a terminal: one line per 10 % ...
+_LOG_EVERY_S = 30.0  # ... or every 30 s, whichever comes first
+
+
+def format_duration(seconds: float) -> str:
+    """Format a duration as ``M:SS`` or ``H:MM:SS``.
+
+    Parameters
+    ----------
+    seconds : float
+        Duration [s]; negative or non-finite values are shown as ``--:--``.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> format_duration(75.4)
+    '1:15'
+    >>> format_duration(3725)
+    '1:02:05'
+    """
+    if not (seconds >= 0.0) or seconds == float("inf"):
+        return "--:--"
+    s = int(round(seconds))
+    h, rem = divmod(s, 3600)
+    m, sec = divmod(rem, 60)
+    return f"{h}:{m:02d}:{sec:02d}" if h else f"{m}:{sec:02d}"
+
+
+class Progress:
+    """Progress bar written to a text stream.
+
+    Parameters
+    ----------
+    total : float
+        Amount of work, in steps (or any unit). May be updated later by calling the instance as
+        ``progress(done, total)``. Must be > 0 once work is reported.
+    label : str
+        Text at the start of the line, e.g. the scenario name.
+    stream : TextIO, optional
+        Where to write (default ``sys.stderr``, so that stdout stays clean for results).
+    min_seconds : float, optional
+        Show nothing until this much wall time [s] has passed (default 1 s).
+    scale : float, optional
+        Multiply step counts by this factor for display, e.g. the sample period ``dt_s`` to show
+        simulated seconds instead of steps (default 1).
+    unit : str, optional
+        Unit shown after ``done/total`` (e.g. ``"s"``; default ``"steps"`` when ``scale`` is 1).
+    clock : callable, optional
+        Time source [s] (default ``time.monotonic``); injectable for tests.
+
+    Examples
+    --------
+    >>> import io
+    >>> out = io.StringIO()
+    >>> p = Progress(100, "run", stream=out, min_seconds=0.0)
+    >>> p.update(50)
+    >>> p.close()
+    >>> "50%" in out.getvalue()
+    True
+    >>> quiet = io.StringIO()
+    >>> with Progress(100, "short", stream=quiet, min_seconds=60.0) as p:
+    ...     p(100, 100)
+    >>> quiet.getvalue()
+    ''
+    """
+
+    def __init__(
+        self,
+        total: float,
+        label: str = "",
+        stream: TextIO | None = None,
+        min_seconds: float = 1.0,
+        *,
+        scale: float = 1.0,
+        unit: str | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if not (min_seconds >= 0.0):
+            raise ConfigError("min_seconds", min_seconds, "a wall time in seconds >= 0")
+        if not (scale > 0.0):
+            raise ConfigError("scale", scale, "a display factor > 0 (e.g. dt_s)")
+        self.total = float(total)
+        self.label = label
+        self.stream = sys.stderr if stream is None else stream
+        self.min_seconds = float(min_seconds)
+        self.scale = float(scale)
+        self.unit = ("steps" if scale == 1.0 else "") if unit is None else unit
+        self._clock = clock
+        self._t0 = clock()
+        self._done = 0.0
+        self._shown = False  # something has been written
+        self._last_write = -float("inf")
+        self._last_len = 0
+        self._last_fraction = 0.0
+        self._closed = False
+        isatty = getattr(self.stream, "isatty", None)
+        try:
+            self._tty = bool(isatty()) if isatty is not None else False
+        except (OSError, ValueError):  # closed or detached stream
+            self._tty = False
+
+    # -- callback form -------------------------------------------------------------------------
+    def __call__(self, done_steps: float, total_steps: float | None = None) -> None:
+        """Report progress: ``done_steps`` of ``total_steps`` (the runner's callback form)."""
+        if total_steps is not None:
+            self.total = float(total_steps)
+        self.update(done_steps)
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- public --------------------------------------------------------------------------------
+    def update(self, done: float) -> None:
+        """Record that ``done`` units of work are complete and redraw if it is time to.
+
+        Parameters
+        ----------
+        done : float
+            Work done so far, in the units of ``total`` (clipped to ``[0, total]``).
+        """
+        if self._closed:
+            return
+        self._done = float(done)
+        now = self._clock()
+        elapsed = now - self._t0
+        if elapsed < self.min_seconds:
+            return
+        fraction = self._fraction()
+        if self._tty:
+            if now - self._last_write >= _TTY_REFRESH_S or fraction >= 1.0:
+                self._write_tty(self._line(elapsed))
+                self._last_write = now
+        else:
+            due = not self._shown or (
+                fraction > self._last_fraction
+                and (
+                    fraction - self._last_fraction >= _LOG_EVERY_FRACTION
+                    or now - self._last_write >= _LOG_EVERY_S
+                )
+            )
+            if due:
+                self._write(self._line(elapsed) + "\n")
+                self._last_write = now
+                self._last_fraction = fraction
+
+    def close(self) -> None:
+        """Finish the line (only if something was shown). Safe to call more than once."""
+        if self._closed:
+            return
+        self._closed = True
+        if not self._shown:
+            return
+        elapsed = self._clock() - self._t0
+        if self._tty:
+            self._write_tty(self._line(elapsed), end="\n")
+        elif self._fraction() > self._last_fraction:
+            self._write(self._line(elapsed) + "\n")
+
+    # -- internals -----------------------------------------------------------------------------
+    def _fraction(self) -> float:
+        if not (self.total > 0.0):
+            return 0.0
+        return min(max(self._done / self.total, 0.0), 1.0)
+
+    def _line(self, elapsed: float) -> str:
+        fraction = self._fraction()
+        filled = int(round(fraction * _BAR_WIDTH))
+        bar = "#" * filled + "." * (_BAR_WIDTH - filled)
+        eta = elapsed * (1.0 - fraction) / fraction if fraction > 0.0 else float("inf")
+        done = min(max(self._done, 0.0), max(self.total, 0.0)) * self.scale
+        total = max(self.total, 0.0) * self.scale
+        if self.scale == 1.0:
+            amount = f"{done:.0f}/{total:.0f}"
+        else:
+            amount = f"{done:.2f}/{total:.2f}"
+        if self.unit:
+            amount += f" {self.unit}"
+        label = f"{self.label} " if self.label else ""
+        return (
+            f"{label}[{bar}] {100.0 * fraction:3.0f}%  {amount}  "
+            f"elapsed {format_duration(elapsed)}  ETA {format_duration(eta)}"
+        )
+
+    def _write_tty(self, line: str, end: str = "") -> None:
+        # a line longer than the terminal would wrap and \r could no longer rewrite it
+        line = line[: max(shutil.get_terminal_size().columns - 1, 20)]
+        # pad with blanks instead of an ANSI erase so that plain Windows consoles work too
+        pad = " " * max(self._last_len - len(line), 0)
+        self._last_len = len(line)
+        self._write("\r" + line + pad + end)
+
+    def _write(self, text: str) -> None:
+        try:
+            self.stream.write(text)
+            self.stream.flush()
+        except (OSError, ValueError):  # a closed pipe must not kill a long simulation
+            return
+        self._shown = True

@@ -1,0 +1,801 @@
+"""Results of a run: recorded signals, the analysis summary, HDF5 files and plots.
+
+:class:`Results` holds what a run recorded (time, signals with channel names and units, rotor
+speed and angle), the scenario text and run metadata, and the analysis settings (windows,
+harmonic orders). It knows how to summarize itself (:meth:`Results.summary`), write and read
+itself as HDF5 (:meth:`Results.to_hdf5`, :meth:`Results.from_hdf5`) and plot itself
+(:meth:`Results.plot`). :func:`write_results` writes all of it into a directory atomically.
+
+Analysis windows are half-open in time, ``start_s <= t < end_s``. When the rotor turns, each
+window is trimmed to whole revolutions of the rotor angle before RMS, peak and harmonics are
+computed (the rotor period is in general not an integer number of samples), and the summary
+reports the span actually analyzed.
+
+HDF5 layout (readable with MATLAB's ``h5read``/``h5readatt``; only float64 datasets and
+string/float attributes, no compound types, no pickles)::
+
+    /                 attrs: format = "amblab-results", format_version (float), amblab_version,
+                             note (how MATLAB sees the arrays)
+    /time_s           (n,)        float64, attr units = "s"
+    /speed_hz         (n,)        float64, attr units = "Hz"   measured rotor speed
+    /theta_rad        (n,)        float64, attr units = "rad"  rotor angle
+    /signals/<name>   (n, width)  float64, attrs channels, units (string arrays)
+    /scenario         scalar string dataset: the scenario as TOML text
+    /meta             group; one attribute per metadata entry (numbers as float64, text as
+                      string, anything else as JSON text) and attr json = all of it as JSON
+    /analysis         group; attrs orders, window_names, window_start_s, window_end_s,
+                      summary_signals (absent = all signals)
+    /tables_json      scalar string dataset: extra tables as JSON text
+
+HDF5 stores arrays row-major: MATLAB's ``h5read`` returns ``/signals/y`` as ``(width, n)``;
+transpose it (``y = h5read(f, '/signals/y').'``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+import tomllib
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from . import __version__
+from .errors import ConfigError, SignalError
+
+__all__ = ["Window", "Results", "write_results", "FORMAT_NAME", "FORMAT_VERSION"]
+
+FORMAT_NAME = "amblab-results"
+FORMAT_VERSION = 1.0
+
+_RESULTS_FILE = "results.h5"
+_SUMMARY_FILE = "summary.json"
+_MATLAB_NOTE = (
+    "Arrays are stored row-major as (n, width). MATLAB h5read returns them transposed, "
+    "(width, n): use h5read(file, '/signals/y').' to get one column per channel."
+)
+
+
+@dataclass
+class Window:
+    """An analysis window of a run, ``start_s <= t < end_s``.
+
+    Parameters
+    ----------
+    name : str
+        Label used in the summary and on plots (e.g. ``"before"``, ``"after"``).
+    start_s : float
+        Start time [s] (inclusive).
+    end_s : float
+        End time [s] (exclusive); must be greater than ``start_s``.
+
+    Examples
+    --------
+    >>> Window("after", 20.0, 30.0)
+    Window(name='after', start_s=20.0, end_s=30.0)
+    """
+
+    name: str
+    start_s: float
+    end_s: float
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise ConfigError("window.name", self.name, "a non-empty string")
+        for attr in ("start_s", "end_s"):
+            value = getattr(self, attr)
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                raise ConfigError(f"window '{self.name}'.{attr}", value, "a time in s") from None
+            if not math.isfinite(value):
+                raise ConfigError(f"window '{self.name}'.{attr}", value, "a finite time in s")
+            setattr(self, attr, value)
+        if not self.end_s > self.start_s:
+            raise ConfigError(
+                f"window '{self.name}'.end_s", self.end_s, f"a time > start_s = {self.start_s} s"
+            )
+
+
+@dataclass
+class Results:
+    """What a run recorded, plus the settings to analyze it.
+
+    Parameters
+    ----------
+    time_s : ndarray, shape (n,)
+        Sample times [s], strictly increasing.
+    signals : dict of str to ndarray, shape (n, width)
+        Recorded signals by name (e.g. ``"y"`` rotor displacement, ``"u"`` control). A 1-D
+        array is taken as one channel.
+    channels : dict of str to list of str
+        Channel names of each signal (e.g. ``["XT", "XR", "YT", "YR"]``); a signal left out
+        gets ``name0, name1, ...``.
+    units : dict of str to list of str
+        SI unit of each channel (e.g. ``["m", "rad", "m", "rad"]``); a signal left out gets
+        ``""`` (dimensionless).
+    speed_hz : ndarray, shape (n,)
+        Measured rotor speed [Hz].
+    theta_rad : ndarray, shape (n,)
+        Rotor angle [rad], ``2 pi * integral(speed_hz)``.
+    scenario_toml : str, optional
+        The scenario as TOML text.
+    meta : dict, optional
+        Run metadata (scenario name, amblab version, ``dt_s``, wall time, ...); JSON-like values.
+    windows : list of Window, optional
+        Analysis windows. Default: one window ``"whole"`` covering the run.
+    orders : list of float, optional
+        Harmonic orders of the rotor speed to report (default ``[1.0]``), each > 0.
+    summary_signals : list of str or None, optional
+        Signals to summarize and plot (default all).
+    tables : dict, optional
+        Extra JSON-like tables (e.g. per-case RMS) copied into the summary.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.arange(1000) * 1e-4                       # 0.1 s at 10 kHz
+    >>> theta = 2 * np.pi * 100.0 * t                    # 100 Hz
+    >>> r = Results(t, {"y": np.c_[1e-6 * np.cos(theta)]}, {"y": ["XT"]}, {"y": ["m"]},
+    ...             np.full_like(t, 100.0), theta)
+    >>> r.windows
+    [Window(name='whole', start_s=0.0, end_s=0.1)]
+    """
+
+    time_s: np.ndarray
+    signals: dict[str, np.ndarray]
+    channels: dict[str, list[str]]
+    units: dict[str, list[str]]
+    speed_hz: np.ndarray
+    theta_rad: np.ndarray
+    scenario_toml: str = ""
+    meta: dict = field(default_factory=dict)
+    windows: list[Window] = field(default_factory=list)
+    orders: list[float] = field(default_factory=lambda: [1.0])
+    summary_signals: list[str] | None = None
+    tables: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self._validate()
+        if not self.windows:
+            self.windows = [Window("whole", float(self.time_s[0]), self._end_time_s())]
+
+    # ------------------------------------------------------------------------------ checks
+    def _validate(self) -> None:
+        t = _float_array(self.time_s, "time_s")
+        if t.ndim != 1 or t.size < 2:
+            raise SignalError(f"time_s has shape {t.shape}: expected (n,) with n >= 2 samples")
+        if not np.all(np.isfinite(t)):
+            raise SignalError("time_s contains non-finite values (NaN/inf)")
+        if not np.all(np.diff(t) > 0):
+            k = int(np.argmin(np.diff(t) > 0))
+            raise SignalError(
+                f"time_s must be strictly increasing: time_s[{k}] = {t[k]!r} s, "
+                f"time_s[{k + 1}] = {t[k + 1]!r} s"
+            )
+        self.time_s = t
+        n = t.size
+        for attr in ("speed_hz", "theta_rad"):
+            arr = _float_array(getattr(self, attr), attr)
+            if arr.shape != (n,):
+                raise SignalError(f"{attr} has shape {arr.shape}: expected ({n},) like time_s")
+            setattr(self, attr, arr)
+        if not isinstance(self.signals, Mapping):
+            raise ConfigError("signals", type(self.signals).__name__, "a dict name -> (n, width)")
+        signals: dict[str, np.ndarray] = {}
+        channels: dict[str, list[str]] = {}
+        units: dict[str, list[str]] = {}
+        for name, value in self.signals.items():
+            _check_name(name, "signals")
+            arr = _float_array(value, f"signals['{name}']")
+            if arr.ndim == 1:
+                arr = arr[:, None]
+            if arr.ndim != 2 or arr.shape[0] != n:
+                raise SignalError(
+                    f"signal '{name}' has shape {arr.shape}: expected ({n}, width) like time_s"
+                )
+            width = arr.shape[1]
+            ch = list(self.channels.get(name, [f"{name}{i}" for i in range(width)]))
+            un = list(self.units.get(name, [""] * width))
+            for label, lst in (("channels", ch), ("units", un)):
+                if len(lst) != width or not all(isinstance(s, str) for s in lst):
+                    raise ConfigError(
+                        f"{label}['{name}']", lst, f"a list of {width} strings, one per column"
+                    )
+            if len(set(ch)) != width:
+                raise ConfigError(f"channels['{name}']", ch, "distinct channel names")
+            signals[name], channels[name], units[name] = arr, ch, un
+        for label, mapping in (("channels", self.channels), ("units", self.units)):
+            extra = sorted(set(mapping) - set(signals))
+            if extra:
+                raise ConfigError(label, extra, f"names of recorded signals: {sorted(signals)}")
+        self.signals, self.channels, self.units = signals, channels, units
+        orders = []
+        for i, order in enumerate(self.orders):
+            try:
+                value = float(order)
+            except (TypeError, ValueError):
+                raise ConfigError(f"orders[{i}]", order, "a harmonic order > 0") from None
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"orders[{i}]", order, "a finite harmonic order > 0")
+            orders.append(value)
+        if len(set(orders)) != len(orders):
+            raise ConfigError("orders", orders, "distinct harmonic orders")
+        self.orders = orders
+        if self.summary_signals is not None:
+            self.summary_signals = list(self.summary_signals)
+            for name in self.summary_signals:
+                if name not in signals:
+                    raise ConfigError(
+                        "summary_signals", name, f"one of the recorded signals {sorted(signals)}"
+                    )
+        windows = []
+        for i, w in enumerate(self.windows):
+            if isinstance(w, Mapping):
+                w = Window(**w)
+            if not isinstance(w, Window):
+                raise ConfigError(f"windows[{i}]", w, "a Window(name, start_s, end_s)")
+            windows.append(w)
+        names = [w.name for w in windows]
+        if len(set(names)) != len(names):
+            raise ConfigError("windows", names, "distinct window names")
+        self.windows = windows
+        if not isinstance(self.scenario_toml, str):
+            raise ConfigError("scenario_toml", type(self.scenario_toml).__name__, "TOML text")
+        if not isinstance(self.meta, Mapping):
+            raise ConfigError("meta", type(self.meta).__name__, "a dict")
+        if not isinstance(self.tables, Mapping):
+            raise ConfigError("tables", type(self.tables).__name__, "a dict")
+
+    def check_finite(self) -> None:
+        """Raise :class:`~amblab.errors.SignalError` if any recorded value is NaN or inf.
+
+        The message names the signal, the channel, how many values and the first time [s].
+        """
+        self._validate()
+        for name, arr in self.signals.items():
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                col = int(np.argmax(bad.any(axis=0)))
+                k = int(np.argmax(bad[:, col]))
+                raise SignalError(
+                    f"signal '{name}' channel '{self.channels[name][col]}' has "
+                    f"{int(bad[:, col].sum())} non-finite values (NaN/inf), the first at "
+                    f"t = {self.time_s[k]:.6g} s: the run diverged or the recording is corrupt"
+                )
+        for attr in ("speed_hz", "theta_rad"):
+            bad = ~np.isfinite(getattr(self, attr))
+            if bad.any():
+                k = int(np.argmax(bad))
+                raise SignalError(
+                    f"{attr} has {int(bad.sum())} non-finite values (NaN/inf), the first at "
+                    f"t = {self.time_s[k]:.6g} s"
+                )
+
+    # ----------------------------------------------------------------------------- helpers
+    @property
+    def dt_s(self) -> float:
+        """Sample period [s]: ``meta["dt_s"]`` if given, else the median time step."""
+        dt = self.meta.get("dt_s") if isinstance(self.meta, Mapping) else None
+        if isinstance(dt, int | float) and not isinstance(dt, bool) and dt > 0:
+            return float(dt)
+        return float(np.median(np.diff(self.time_s)))
+
+    @property
+    def name(self) -> str:
+        """Scenario name: ``meta["name"]``, else ``[meta] name`` of the TOML text, else ``""``."""
+        name = self.meta.get("name") if isinstance(self.meta, Mapping) else None
+        if isinstance(name, str) and name:
+            return name
+        if self.scenario_toml:
+            try:
+                toml_meta = tomllib.loads(self.scenario_toml).get("meta", {})
+            except tomllib.TOMLDecodeError:
+                return ""
+            if isinstance(toml_meta, Mapping) and isinstance(toml_meta.get("name"), str):
+                return toml_meta["name"]
+        return ""
+
+    @property
+    def summarized(self) -> list[str]:
+        """Names of the signals summarized and plotted (``summary_signals`` or all)."""
+        return list(self.signals) if self.summary_signals is None else list(self.summary_signals)
+
+    def _end_time_s(self) -> float:
+        """End of the run [s]: one sample period after the last sample."""
+        return float(self.time_s[-1] + self.dt_s)
+
+    def window_span(self, window: Window) -> tuple[slice, str | None]:
+        """Samples analyzed for a window, and why harmonics are unavailable (if they are).
+
+        Parameters
+        ----------
+        window : Window
+            One of :attr:`windows`.
+
+        Returns
+        -------
+        span : slice
+            Sample indices analyzed: the window trimmed to whole rotor revolutions when the
+            rotor turns at least once inside it, else the whole window.
+        reason : str or None
+            ``None`` when ``span`` holds whole revolutions (harmonics are defined), else a
+            sentence saying why harmonics are omitted.
+        """
+        t = self.time_s
+        i0 = int(np.searchsorted(t, window.start_s, side="left"))
+        i1 = int(np.searchsorted(t, window.end_s, side="left"))
+        if i1 - i0 < 2:
+            raise ConfigError(
+                f"window '{window.name}'",
+                f"{window.start_s:g} .. {window.end_s:g} s",
+                f"a span holding >= 2 samples of the run ({t[0]:g} .. {self._end_time_s():g} s)",
+            )
+        theta = self.theta_rad[i0:i1]
+        turns = abs(float(theta[-1] - theta[0])) / (2.0 * math.pi)
+        if not np.any(self.speed_hz[i0:i1] != 0.0):
+            return slice(i0, i1), (
+                "rotor speed is 0 Hz in this window (levitation only): harmonics of the "
+                "rotor angle are undefined"
+            )
+        if turns < 1.0:
+            return slice(i0, i1), (
+                f"the window holds {turns:.3g} revolutions, fewer than one whole revolution: "
+                "harmonics are undefined"
+            )
+        from .analysis.harmonics import whole_revolutions
+
+        # whole_revolutions wants a non-decreasing angle: mirror it for reverse rotation
+        sign = 1.0 if theta[-1] >= theta[0] else -1.0
+        try:
+            span = whole_revolutions(sign * self.theta_rad, i0, i1)
+        except SignalError as exc:  # e.g. the rotor stops and reverses inside the window
+            return slice(i0, i1), f"harmonics are undefined over this window: {exc}"
+        return span, None
+
+    # ----------------------------------------------------------------------------- summary
+    def summary(self) -> dict:
+        """Per window, per signal, per channel: RMS, peak and harmonic amplitudes.
+
+        Returns
+        -------
+        dict
+            JSON-serializable (strict JSON: no NaN/inf)::
+
+                {"scenario": name, "meta": {...}, "orders": [...],
+                 "windows": [{"name", "start_s", "end_s",
+                              "whole_revolutions": {"start_s", "end_s", "duration_s",
+                                                    "n_samples", "revolutions",
+                                                    "mean_speed_hz"} | None,
+                              "harmonics_note": str (only when harmonics are omitted),
+                              "signals": {sig: {ch: {"rms", "peak", "unit",
+                                  "harmonics": {"1": {"order", "amplitude", "phase_deg",
+                                                      "db", "db_ref"}, ...} | None}}}}],
+                 "tables": {...}}
+
+            ``rms`` and ``peak`` [channel unit] are over the analyzed span; ``amplitude`` A
+            and ``phase_deg`` phi describe ``A cos(n theta + phi)``; ``db`` is
+            ``20 log10(A / 1 unit)`` (-300 dB floor for A = 0, never ``-inf``), ``db_ref``
+            names the reference.
+
+        Raises
+        ------
+        SignalError
+            If a recorded signal, the speed or the angle holds NaN/inf.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> t = np.arange(2000) * 1e-4
+        >>> theta = 2 * np.pi * 50.0 * t
+        >>> r = Results(t, {"y": np.c_[2e-6 * np.cos(theta + 0.5)]}, {"y": ["XT"]},
+        ...             {"y": ["m"]}, np.full_like(t, 50.0), theta)
+        >>> h = r.summary()["windows"][0]["signals"]["y"]["XT"]["harmonics"]["1"]
+        >>> round(h["amplitude"] * 1e6, 9), round(h["phase_deg"], 6), h["db_ref"]
+        (2.0, 28.64789, '1 m')
+        """
+        from .analysis.harmonics import harmonics
+        from .analysis.metrics import peak, rms
+
+        self.check_finite()
+        windows = []
+        for w in self.windows:
+            span, reason = self.window_span(w)
+            t = self.time_s[span]
+            entry: dict[str, Any] = {"name": w.name, "start_s": w.start_s, "end_s": w.end_s}
+            if reason is None:
+                theta = self.theta_rad[span]
+                end_s = float(t[-1] + self.dt_s)
+                entry["whole_revolutions"] = {
+                    "start_s": float(t[0]),
+                    "end_s": end_s,
+                    "duration_s": end_s - float(t[0]),
+                    "n_samples": int(t.size),
+                    "revolutions": int(round(abs(_revolutions(theta)))),
+                    "mean_speed_hz": float(np.mean(self.speed_hz[span])),
+                }
+            else:
+                entry["whole_revolutions"] = None
+                entry["harmonics_note"] = reason
+            sigs: dict[str, Any] = {}
+            for name in self.summarized:
+                x = self.signals[name][span]
+                r = np.atleast_1d(np.asarray(rms(x), dtype=float))
+                p = np.atleast_1d(np.asarray(peak(x), dtype=float))
+                c, note = None, reason
+                if reason is None:
+                    try:
+                        c = np.asarray(harmonics(x, self.theta_rad[span], self.orders))
+                    except SignalError as exc:  # orders not separable over a short window
+                        note = f"harmonics could not be fitted: {exc}"
+                    else:
+                        c = c.reshape(len(self.orders), x.shape[1])
+                chans: dict[str, Any] = {}
+                for j, (ch, unit) in enumerate(zip(self.channels[name], self.units[name],
+                                                   strict=True)):
+                    item: dict[str, Any] = {"rms": float(r[j]), "peak": float(p[j]), "unit": unit}
+                    if c is None:
+                        item["harmonics"] = None
+                        item["harmonics_note"] = note
+                    else:
+                        item["harmonics"] = {
+                            _order_key(o): _harmonic_entry(o, c[i, j], unit)
+                            for i, o in enumerate(self.orders)
+                        }
+                    chans[ch] = item
+                sigs[name] = chans
+            entry["signals"] = sigs
+            windows.append(entry)
+        meta = {"amblab_version": __version__, **dict(self.meta)}
+        return _jsonable(
+            {
+                "scenario": self.name,
+                "meta": meta,
+                "orders": list(self.orders),
+                "windows": windows,
+                "tables": dict(self.tables),
+            }
+        )
+
+    # -------------------------------------------------------------------------------- HDF5
+    def to_hdf5(self, path: str | os.PathLike) -> Path:
+        """Write the results to an HDF5 file, atomically (see the module docstring for layout).
+
+        The file is written to a temporary file in the same directory and then moved over
+        ``path`` with ``os.replace``: a reader never sees a half-written file, and on any
+        error (or Ctrl-C) the old file, if any, is left untouched.
+
+        Parameters
+        ----------
+        path : str or PathLike
+            Destination file (``.h5``); its directory must exist.
+
+        Returns
+        -------
+        Path
+            ``path``.
+        """
+        self._validate()
+        path = Path(path)
+        if not path.parent.is_dir():
+            raise ConfigError("path", str(path), "a file in an existing directory")
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        os.close(fd)
+        tmp = Path(tmp_name)
+        try:
+            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
+            with h5py.File(tmp, "w", track_order=True) as f:
+                self._write_h5(f)
+            os.replace(tmp, path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        return path
+
+    def _write_h5(self, f: h5py.File) -> None:
+        f.attrs["format"] = FORMAT_NAME
+        f.attrs["format_version"] = FORMAT_VERSION
+        f.attrs["amblab_version"] = __version__
+        f.attrs["note"] = _MATLAB_NOTE
+        for name, arr, unit in (
+            ("time_s", self.time_s, "s"),
+            ("speed_hz", self.speed_hz, "Hz"),
+            ("theta_rad", self.theta_rad, "rad"),
+        ):
+            ds = f.create_dataset(name, data=np.asarray(arr, dtype=np.float64))
+            ds.attrs["units"] = unit
+        grp = f.create_group("signals", track_order=True)
+        for name, arr in self.signals.items():
+            ds = grp.create_dataset(name, data=np.asarray(arr, dtype=np.float64))
+            ds.attrs["channels"] = _str_array(self.channels[name])
+            ds.attrs["units"] = _str_array(self.units[name])
+        f.create_dataset("scenario", data=self.scenario_toml, dtype=h5py.string_dtype())
+        meta = f.create_group("meta", track_order=True)
+        meta_json = _jsonable(dict(self.meta))
+        meta.attrs["json"] = json.dumps(meta_json, allow_nan=False)
+        for key, value in meta_json.items():
+            if key == "json":
+                continue
+            if isinstance(value, bool) or value is None:
+                meta.attrs[key] = json.dumps(value)
+            elif isinstance(value, int | float):
+                meta.attrs[key] = np.float64(value)
+            elif isinstance(value, str):
+                meta.attrs[key] = value
+            else:
+                meta.attrs[key] = json.dumps(value, allow_nan=False)
+        ana = f.create_group("analysis")
+        ana.attrs["orders"] = np.asarray(self.orders, dtype=np.float64)
+        ana.attrs["window_names"] = _str_array([w.name for w in self.windows])
+        ana.attrs["window_start_s"] = np.asarray([w.start_s for w in self.windows], np.float64)
+        ana.attrs["window_end_s"] = np.asarray([w.end_s for w in self.windows], np.float64)
+        if self.summary_signals is not None:
+            ana.attrs["summary_signals"] = _str_array(self.summary_signals)
+        f.create_dataset(
+            "tables_json",
+            data=json.dumps(_jsonable(dict(self.tables)), allow_nan=False),
+            dtype=h5py.string_dtype(),
+        )
+
+    @classmethod
+    def from_hdf5(cls, path: str | os.PathLike) -> Results:
+        """Read results written by :meth:`to_hdf5`.
+
+        Parameters
+        ----------
+        path : str or PathLike
+            An amblab results file.
+
+        Returns
+        -------
+        Results
+            Equal arrays (float64), channels, units, scenario text, metadata and analysis
+            settings as written.
+
+        Raises
+        ------
+        ConfigError
+            If the file is not an amblab results file or is of a newer format version.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise ConfigError("path", str(path), "an existing amblab results file (.h5)")
+        with h5py.File(path, "r") as f:
+            fmt = _attr_str(f.attrs.get("format"))
+            if fmt != FORMAT_NAME:
+                raise ConfigError(
+                    f"{path.name}: attribute /format", fmt, f"'{FORMAT_NAME}' (an amblab file)"
+                )
+            version = float(f.attrs.get("format_version", 0.0))
+            if int(version) > int(FORMAT_VERSION):
+                raise ConfigError(
+                    f"{path.name}: attribute /format_version",
+                    version,
+                    f"<= {FORMAT_VERSION} (upgrade amblab to read this file)",
+                )
+            signals, channels, units = {}, {}, {}
+            for name, ds in f["signals"].items():
+                signals[name] = ds[()]
+                channels[name] = [str(s) for s in ds.attrs["channels"]]
+                units[name] = [str(s) for s in ds.attrs["units"]]
+            meta = json.loads(_attr_str(f["meta"].attrs["json"]))
+            ana = f["analysis"].attrs
+            windows = [
+                Window(str(n), float(a), float(b))
+                for n, a, b in zip(
+                    ana["window_names"], ana["window_start_s"], ana["window_end_s"], strict=True
+                )
+            ]
+            summary_signals = (
+                [str(s) for s in ana["summary_signals"]] if "summary_signals" in ana else None
+            )
+            return cls(
+                time_s=f["time_s"][()],
+                signals=signals,
+                channels=channels,
+                units=units,
+                speed_hz=f["speed_hz"][()],
+                theta_rad=f["theta_rad"][()],
+                scenario_toml=f["scenario"].asstr()[()],
+                meta=meta,
+                windows=windows,
+                orders=[float(o) for o in ana["orders"]],
+                summary_signals=summary_signals,
+                tables=json.loads(f["tables_json"].asstr()[()]),
+            )
+
+    # ------------------------------------------------------------------------------- plots
+    def plot(self, outdir: str | os.PathLike, *, show: bool = False) -> list[Path]:
+        """Write the standard figures as PNG files into ``outdir``.
+
+        Figures: ``speed.png`` (rotor speed), and for every summarized signal
+        ``time_<signal>.png`` (time traces) and ``spectrum_<signal>.png`` (amplitude spectra
+        per window with the harmonic orders marked).
+
+        Parameters
+        ----------
+        outdir : str or PathLike
+            Directory (created if missing).
+        show : bool, optional
+            Also open the figures in an interactive window (``matplotlib.pyplot.show``).
+
+        Returns
+        -------
+        list of Path
+            The PNG files written.
+        """
+        from . import plots
+
+        self.check_finite()
+        outdir = Path(outdir)
+        outdir.mkdir(parents=True, exist_ok=True)
+        return plots.plot_all(self, outdir, show=show)
+
+
+# ------------------------------------------------------------------------------ write_results
+def write_results(
+    results: Results, outdir: str | os.PathLike, *, plots: bool = True
+) -> dict[str, Path]:
+    """Write ``results.h5``, ``summary.json`` and the PNG figures into ``outdir`` atomically.
+
+    Everything is built in a temporary sibling directory of ``outdir``; only when all files
+    were written are they moved into place (a new ``outdir`` is renamed into place in one
+    step; in an existing one each file is replaced with ``os.replace``, and figures listed in
+    the previous ``summary.json`` that this run does not produce are removed, so that old and
+    new results never mix). If anything fails, or the user presses Ctrl-C, nothing new is left
+    in ``outdir`` and the temporary directory is removed.
+
+    Parameters
+    ----------
+    results : Results
+        What to write.
+    outdir : str or PathLike
+        Output directory; created (with its parents) if missing. Other files in it are kept.
+    plots : bool, optional
+        Write the figures (default True).
+
+    Returns
+    -------
+    dict of str to Path
+        File name -> final path, e.g. ``{"results.h5": ..., "summary.json": ..., ...}``.
+
+    Raises
+    ------
+    SignalError
+        If a recorded signal holds NaN/inf (nothing is written).
+    ConfigError
+        If ``outdir`` exists and is not a directory.
+    """
+    outdir = Path(outdir).absolute()
+    if outdir.exists() and not outdir.is_dir():
+        raise ConfigError("outdir", str(outdir), "a directory (or a path that does not exist yet)")
+    outdir.parent.mkdir(parents=True, exist_ok=True)
+    tmp: Path | None = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.tmp-", dir=outdir.parent))
+    try:
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700; outdir may become this dir
+        summary = results.summary()
+        results.to_hdf5(tmp / _RESULTS_FILE)
+        pngs = results.plot(tmp) if plots else []
+        names = [_RESULTS_FILE, _SUMMARY_FILE] + [p.name for p in pngs]
+        summary["files"] = names
+        text = json.dumps(summary, indent=2, allow_nan=False)
+        (tmp / _SUMMARY_FILE).write_text(text + "\n", encoding="utf-8")
+        if not outdir.exists():
+            os.replace(tmp, outdir)  # one atomic rename of the whole directory
+            tmp = None
+        else:
+            stale = [n for n in _previous_files(outdir / _SUMMARY_FILE) if n not in names]
+            # summary.json last: it is the index of the results that are in place
+            for name in sorted(names, key=lambda n: n == _SUMMARY_FILE):
+                os.replace(tmp / name, outdir / name)
+            for name in stale:
+                (outdir / name).unlink(missing_ok=True)
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+    return {name: outdir / name for name in names}
+
+
+def _previous_files(summary_path: Path) -> list[str]:
+    """Figures listed by an earlier ``summary.json`` (plain ``.png`` names only, for safety)."""
+    try:
+        files = json.loads(summary_path.read_text(encoding="utf-8")).get("files", [])
+    except (OSError, ValueError, AttributeError):
+        return []
+    if not isinstance(files, list):
+        return []
+    return [
+        n
+        for n in files
+        if isinstance(n, str) and n.endswith(".png") and Path(n).name == n and n[:1] != "."
+    ]
+
+
+# ------------------------------------------------------------------------------------ helpers
+def _umask() -> int:
+    """The process umask (read by setting and restoring it)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _float_array(value: object, field_name: str) -> np.ndarray:
+    arr = np.asarray(value)
+    if np.iscomplexobj(arr) or not (
+        np.issubdtype(arr.dtype, np.floating)
+        or np.issubdtype(arr.dtype, np.integer)
+        or np.issubdtype(arr.dtype, np.bool_)
+    ):
+        raise ConfigError(field_name, f"array of dtype {arr.dtype}", "real numbers (float64)")
+    return np.ascontiguousarray(arr, dtype=np.float64)
+
+
+def _check_name(name: object, field_name: str) -> None:
+    if not isinstance(name, str) or not name or "/" in name or name in (".", ".."):
+        raise ConfigError(f"{field_name} name", name, "a non-empty string without '/'")
+
+
+def _str_array(items: Iterable[str]) -> np.ndarray:
+    return np.array([str(s) for s in items], dtype=h5py.string_dtype())
+
+
+def _attr_str(value: object) -> str:
+    if isinstance(value, bytes):
+        return value.decode("utf-8")
+    return "" if value is None else str(value)
+
+
+def _order_key(order: float) -> str:
+    """Summary key of a harmonic order: ``1.0 -> "1"``, ``0.5 -> "0.5"``."""
+    return f"{order:g}"
+
+
+def _harmonic_entry(order: float, c: complex, unit: str) -> dict[str, Any]:
+    from .analysis.spectrum import to_db
+
+    # c = A exp(j phi) <=> A cos(n theta + phi)  (amblab.analysis.harmonics convention)
+    amplitude = float(abs(c))
+    return {
+        "order": int(order) if float(order).is_integer() else float(order),
+        "amplitude": amplitude,
+        "phase_deg": float(np.degrees(np.angle(c))),
+        "db": float(to_db(amplitude)),  # 20 log10(A / 1 unit), floored at -300 dB
+        "db_ref": f"1 {unit}" if unit else "1",
+    }
+
+
+def _revolutions(theta: np.ndarray) -> float:
+    """Revolutions in a span of samples: angle swept plus the last sample's step."""
+    if theta.size < 2:
+        return 0.0
+    step = float(theta[-1] - theta[-2])
+    return float(theta[-1] - theta[0] + step) / (2.0 * math.pi)
+
+
+def _jsonable(obj: Any) -> Any:
+    """Convert to strict-JSON types: numpy to Python, non-finite floats to None."""
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, Sequence) and not isinstance(obj, str | bytes):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, bool | np.bool_):
+        return bool(obj)
+    if isinstance(obj, int | np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        value = float(obj)
+        return value if math.isfinite(value) else None
+    if obj is None or isinstance(obj, str):
+        return obj
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    return str(obj)
