@@ -1,0 +1,43 @@
+"""Analysis of recorded signals and of control loops.
+
+- :mod:`~amblab.analysis.harmonics`: amplitude and phase of harmonic orders, fitted on the
+  rotor angle (valid while the speed changes).
+- :mod:`~amblab.analysis.spectrum`: amplitude spectrum, Welch PSD, decibels.
+- :mod:`~amblab.analysis.metrics`: RMS, peak, moving RMS, convergence time of a plug-in.
+- :mod:`~amblab.analysis.iso`: ISO 14839-3 zones of the peak sensitivity.
+- :mod:`~amblab.analysis.loop`: loop gain, S, T, gain/phase margins and peak |S|.
+"""
+
+from .harmonics import harmonic_amplitude_db, harmonics, whole_revolutions
+from .iso import ISO_ZONE_BOUNDARIES, db, iso_zone
+from .loop import (
+    LoopMargins,
+    complementary_sensitivity,
+    loop_gain,
+    loop_margins,
+    sensitivity,
+)
+from .metrics import convergence_time, moving_rms, peak, rms
+from .spectrum import DB_FLOOR, amplitude_spectrum, psd, to_db
+
+__all__ = [
+    "harmonics",
+    "whole_revolutions",
+    "harmonic_amplitude_db",
+    "amplitude_spectrum",
+    "psd",
+    "to_db",
+    "DB_FLOOR",
+    "rms",
+    "peak",
+    "moving_rms",
+    "convergence_time",
+    "ISO_ZONE_BOUNDARIES",
+    "iso_zone",
+    "db",
+    "loop_gain",
+    "sensitivity",
+    "complementary_sensitivity",
+    "LoopMargins",
+    "loop_margins",
+]
