@@ -17,20 +17,16 @@ import numpy as np
 from ..errors import ConfigError, UnstableDesignError
 from . import kernel as K
 from .program import Program
+from .simulate import SimState, run_ticks
 
 __all__ = ["one_step_matrix", "Certificate", "certify"]
 
 
-def _linear_states(prog: Program) -> np.ndarray:
-    """Indices of the state entries that are linear loop states (all but event counters)."""
-    a = prog.arrays
-    keep = np.ones(len(a["state0"]), bool)
-    for b, op in enumerate(a["ops"]):
-        if op == K.OP_ANGLE_LTI:
-            raise ConfigError("certify", "angle-triggered block",
-                              "a loop without angle-event blocks (certify those in the angle "
-                              "domain)")
-    return np.nonzero(keep)[0]
+def _check_linear(prog: Program) -> None:
+    """Refuse loops with angle-event blocks: their event counter is not a linear state."""
+    if np.any(prog.arrays["ops"] == K.OP_ANGLE_LTI):
+        raise ConfigError("certify", "angle-triggered block",
+                          "a loop without angle-event blocks (certify those in the angle domain)")
 
 
 def one_step_matrix(prog: Program, speed_hz: float, t_s: float) -> np.ndarray:
@@ -49,29 +45,22 @@ def one_step_matrix(prog: Program, speed_hz: float, t_s: float) -> np.ndarray:
     numpy.ndarray
         ``M`` with ``x_{k+1} = M x_k`` over all linear states.
     """
-    a = prog.arrays
-    idx = _linear_states(prog)
-    n = len(idx)
+    _check_linear(prog)
+    x0 = prog.arrays["state0"]
+    n = len(x0)
     m = np.zeros((n, n))
     one = np.array([float(speed_hz)])
     zero = np.zeros(1)
     exo_idx = np.concatenate([prog.index(e) for e in prog.exogenous]).astype(np.int64) \
         if prog.exogenous else np.zeros(0, np.int64)
     exo = np.zeros((1, len(exo_idx)))
-    speed = one
-    theta = zero
-    rec = np.zeros((1, 0))
     scratch = np.zeros(prog.scratch_size + 8)
     for j in range(n):
-        st = a["state0"].copy()
-        st[idx] = 0.0
-        st[idx[j]] = 1.0
-        sig = np.zeros(prog.n_signals)
-        K.run_kernel(0, 1, prog.dt, float(t_s), sig, st, a["ops"], a["feed"], a["order"], a["in_ptr"],
-                     a["in_idx"], a["out_ptr"], a["out_idx"], a["p_ptr"], a["par"], a["q_ptr"],
-                     a["ipar"], a["s_ptr"], exo, exo_idx, speed, theta, speed, theta,
-                     np.zeros(0, np.int64), rec, scratch, 0)
-        m[:, j] = st[idx]
+        sim = SimState(np.zeros(n), np.zeros(prog.n_signals))
+        sim.state[j] = 1.0
+        run_ticks(prog, 0, 1, float(t_s), sim, exo, exo_idx, one, zero, one, zero,
+                  np.zeros(0, np.int64), np.zeros((1, 0)), scratch, 0)
+        m[:, j] = sim.state
     return m
 
 
@@ -124,8 +113,11 @@ def certify(prog: Program, speeds_hz: Sequence[float], *, t_on_s: float = 1e9,
     Certificate
     """
     speeds = np.atleast_1d(np.asarray(speeds_hz, float))
-    r_on = np.array([max(abs(np.linalg.eigvals(one_step_matrix(prog, s, t_on_s)))) for s in speeds])
-    r_off = np.array([max(abs(np.linalg.eigvals(one_step_matrix(prog, s, 0.0)))) for s in speeds])
+    def radius(s: float, t: float) -> float:
+        return float(max(abs(np.linalg.eigvals(one_step_matrix(prog, s, t))), default=0.0))
+
+    r_on = np.array([radius(s, t_on_s) for s in speeds])
+    r_off = np.array([radius(s, 0.0) for s in speeds])
     cert = Certificate(speeds, r_on, r_off, bool(np.all(r_on < 1) and np.all(r_off < 1)))
     if raise_on_failure and not cert.stable:
         sp, r = cert.worst

@@ -11,7 +11,7 @@ from ..errors import ConfigError, SignalError, SimulationError
 from . import kernel as K
 from .program import Program
 
-__all__ = ["simulate", "SimState", "initial_state"]
+__all__ = ["simulate", "SimState", "initial_state", "run_ticks"]
 
 CHECK_EVERY = 1000  # ticks between checks of the state for NaN/inf
 
@@ -45,6 +45,18 @@ def initial_state(prog: Program, initial: Mapping[str, np.ndarray] | None = None
             st[a:b] = x0[pos : pos + (b - a)]
             pos += b - a
     return SimState(st, np.zeros(prog.n_signals))
+
+
+def run_ticks(prog: Program, k0: int, k1: int, t_base: float, sim: SimState, exo, exo_idx,
+              speed, theta, speed_meas, theta_meas, rec_idx, rec, scratch,
+              check_every: int) -> int:
+    """One call of the compiled kernel over ticks ``k0 <= k < k1`` (see ``run_kernel``)."""
+    a = prog.arrays
+    return K.run_kernel(k0, k1, prog.dt, t_base, sim.sig, sim.state, a["ops"], a["feed"],
+                        a["order"], a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"],
+                        a["p_ptr"], a["par"], a["q_ptr"], a["ipar"], a["s_ptr"], exo, exo_idx,
+                        speed, theta, speed_meas, theta_meas, rec_idx, rec, scratch,
+                        check_every)
 
 
 def _series(name: str, x, n: int, default: float | np.ndarray | None) -> np.ndarray:
@@ -104,7 +116,6 @@ def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | Non
     n_steps = int(n_steps)
     if n_steps < 1:
         raise ConfigError("n_steps", n_steps, "an integer >= 1")
-    a = prog.arrays
     exo = dict(exo or {})
     unknown = set(exo) - set(prog.exogenous)
     if unknown:
@@ -151,11 +162,8 @@ def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | Non
     k = 0
     while k < n_steps:
         k1 = min(n_steps, k + chunk_steps)
-        bad = K.run_kernel(k, k1, prog.dt, 0.0, st.sig, st.state, a["ops"], a["feed"], a["order"],
-                           a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"], a["p_ptr"],
-                           a["par"], a["q_ptr"], a["ipar"], a["s_ptr"], exo_arr, exo_idx,
-                           speed, theta, speed_m, theta_m, rec_idx_arr, rec, scratch,
-                           CHECK_EVERY)
+        bad = run_ticks(prog, k, k1, 0.0, st, exo_arr, exo_idx, speed, theta, speed_m,
+                        theta_m, rec_idx_arr, rec, scratch, CHECK_EVERY)
         if bad >= 0:
             raise SimulationError(
                 f"the loop state became non-finite by t = {bad * prog.dt:.6g} s (tick {bad}): "
