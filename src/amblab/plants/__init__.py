@@ -1,0 +1,23 @@
+"""Plants: the :class:`Plant` interface and presets (MBC500 Turbo, Kang & Tsao 2016)."""
+
+from .base import Plant
+from .mbc500 import (
+    AXES,
+    ends_to_tr,
+    mbc500_axis,
+    mbc500_data,
+    mbc500_plant,
+    mbc500_zpk,
+    tr_to_ends,
+)
+
+__all__ = [
+    "Plant",
+    "AXES",
+    "mbc500_axis",
+    "mbc500_plant",
+    "mbc500_zpk",
+    "mbc500_data",
+    "ends_to_tr",
+    "tr_to_ends",
+]
