@@ -1,0 +1,31 @@
+"""Stabilizers: discrete PID, LQG with integral action (LQGi), MIMO assembly.
+
+Every design returns a discrete ``control.StateSpace`` (or a dataclass holding one as
+``controller``) from the error ``e = r - y`` to the control ``u``.
+"""
+
+from .lqgi import (
+    MBC500_LQGI_WEIGHTS,
+    LoopMargins,
+    LQGIDesign,
+    LQGIWeights,
+    closed_loop_spectral_radius,
+    design_lqgi,
+    design_mbc500_lqgi,
+    sampled_loop_margins,
+)
+from .mimo import block_diagonal
+from .pid import design_pid
+
+__all__ = [
+    "design_pid",
+    "design_lqgi",
+    "design_mbc500_lqgi",
+    "LQGIDesign",
+    "LQGIWeights",
+    "LoopMargins",
+    "MBC500_LQGI_WEIGHTS",
+    "sampled_loop_margins",
+    "closed_loop_spectral_radius",
+    "block_diagonal",
+]

@@ -1,0 +1,552 @@
+"""LQG stabilizer with integral action (LQGi) for a SISO plant and a sample time.
+
+Design (Kang & Tsao 2016, Sect. 2.2, replace the MBC500's analog PD by an "LQGi"; the paper
+gives no weights, the structure below is the textbook one of Franklin, Powell & Workman,
+*Digital Control of Dynamic Systems*, 3rd ed., 1998: Ch. 8 for the prediction and current
+estimators and integral control, Ch. 9 for the LQR and the Kalman filter):
+
+1. ZOH discretization of the continuous plant: ``x[k+1] = Phi x[k] + Gamma u[k]``,
+   ``y[k] = C x[k]`` (:func:`amblab.systems.zoh`).
+2. Integrator of the error ``e = r - y``: ``q[k+1] = q[k] + dt e[k]`` (so ``q`` approximates
+   ``int e dt`` [V s] and its weight hardly depends on ``dt``).
+3. Regulator ``u[k] = -K x_hat[k] - K_i q[k]`` from the discrete algebraic Riccati equation of
+   the augmented system (``scipy.linalg.solve_discrete_are``) with cost
+   ``sum q_y y^2 + q_i q^2 + r_u u^2``.
+4. Stationary Kalman filter for input-equivalent process noise
+   (``x[k+1] = Phi x + Gamma (u + w)``, ``E w^2 = w_process``, ``E v^2 = v_meas``) from
+   :func:`control.dlqe`. ``dlqe`` returns the *predictor* gain
+   ``L_p = Phi P C^T (C P C^T + V)^-1`` (``P`` the a-priori covariance), for the estimator
+   ``x_hat[k+1|k] = Phi x_hat[k|k-1] + Gamma u[k] + L_p (y[k] - C x_hat[k|k-1])``.
+   The *current* estimator ``x_hat[k|k] = x_bar[k] + M (y[k] - C x_bar[k])`` needs the filter
+   gain ``M = P C^T (C P C^T + V)^-1``, so that ``L_p = Phi M``.
+
+The controller runs on the error: the estimator is fed ``y = -e`` (regulation about the
+reference), so the returned discrete ``control.StateSpace`` maps ``e`` to ``u``.
+With the current estimator it has a direct feedthrough ``D = K M`` (``u[k]`` uses ``y[k]``,
+which assumes the computation time is negligible against ``dt``); the predictor form has
+``D = 0`` (one full sample for the computation) and an extra sample of delay in the loop.
+
+Margins are computed on the sampled loop ``L(z) = ZOH(P)(z) C(z)`` on a dense frequency grid
+refined by root finding; the closed loop is certified by the spectral radius of its one-step
+matrix.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+import scipy.linalg as sla
+from scipy.optimize import brentq, minimize_scalar
+
+from ..errors import ConfigError, UnstableDesignError
+from ..systems import as_statespace, is_discrete, zoh
+
+__all__ = [
+    "LQGIWeights",
+    "LoopMargins",
+    "LQGIDesign",
+    "design_lqgi",
+    "design_mbc500_lqgi",
+    "sampled_loop_margins",
+    "closed_loop_spectral_radius",
+    "MBC500_LQGI_WEIGHTS",
+]
+
+
+@dataclass(frozen=True)
+class LQGIWeights:
+    """Weights of an LQGi design (only the ratios ``q_y/r_u``, ``q_i/r_u``, ``w/v`` matter).
+
+    Parameters
+    ----------
+    q_y : float
+        Weight on the output ``y^2`` [1/V^2] (for the MBC500's volt signals), >= 0.
+    q_i : float
+        Weight on the error integral ``q^2``, ``q = int e dt`` [1/(V s)^2], > 0.
+    r_u : float
+        Weight on the control ``u^2`` [1/V^2], > 0.
+    w_process : float
+        Variance of the input-equivalent process noise per sample [V^2], > 0.
+    v_meas : float
+        Variance of the measurement noise per sample [V^2], > 0.
+    """
+
+    q_y: float
+    q_i: float
+    r_u: float
+    w_process: float
+    v_meas: float
+
+
+@dataclass(frozen=True)
+class LoopMargins:
+    """Stability margins of a sampled SISO loop ``L(z)`` (negative feedback).
+
+    Attributes
+    ----------
+    gm_lower : float
+        Lower gain margin [-] (< 1): the loop gain may be reduced by this factor before
+        instability (an open-loop unstable plant needs a minimum gain). 0 if none.
+    gm_upper : float
+        Upper gain margin [-] (> 1): factor by which the loop gain may be increased.
+        ``inf`` if none.
+    pm_deg : float
+        Phase margin [deg]: ``180 + angle L`` at the gain crossover where it is smallest
+        in magnitude. ``inf`` if ``|L|`` never crosses 1.
+    peak_s : float
+        ``max |S|``, ``S = 1/(1 + L)`` [-] (``1/peak_s`` is the distance of ``L`` to -1).
+    f_gm_lower_hz, f_gm_upper_hz, f_pm_hz, f_peak_s_hz : float
+        Frequencies [Hz] where these occur (``nan`` if the margin does not exist).
+    """
+
+    gm_lower: float
+    gm_upper: float
+    pm_deg: float
+    peak_s: float
+    f_gm_lower_hz: float
+    f_gm_upper_hz: float
+    f_pm_hz: float
+    f_peak_s_hz: float
+
+    @property
+    def gm_lower_db(self) -> float:
+        """Lower gain margin [dB] (negative)."""
+        return float(20 * np.log10(self.gm_lower)) if self.gm_lower > 0 else -np.inf
+
+    @property
+    def gm_upper_db(self) -> float:
+        """Upper gain margin [dB] (positive)."""
+        return float(20 * np.log10(self.gm_upper))
+
+    def as_dict(self) -> dict[str, float]:
+        """Plain dictionary of the margins (for summaries)."""
+        return {k: float(getattr(self, k)) for k in self.__dataclass_fields__}
+
+
+@dataclass
+class LQGIDesign:
+    """Result of :func:`design_lqgi`.
+
+    Attributes
+    ----------
+    controller : control.StateSpace
+        Discrete (``dt``) controller from ``e = r - y`` to ``u``; states
+        ``[x_hat (n), q]``.
+    margins : LoopMargins
+        Margins of ``L(z) = ZOH(P) C`` and the peak of ``|S|``.
+    plant_d : control.StateSpace
+        ZOH discretization of the plant.
+    k_x, k_i : numpy.ndarray
+        Regulator gains on the state estimate (1, n) and on the error integral (1, 1).
+    l_pred, m_filt : numpy.ndarray
+        Kalman predictor gain ``L_p = Phi M`` and filter gain ``M`` (n, 1).
+    estimator : str
+        ``"current"`` or ``"predictor"``.
+    spectral_radius : float
+        Largest ``|eigenvalue|`` of the sampled closed loop [-], < 1.
+    dt : float
+        Sample period [s].
+    weights : LQGIWeights
+        The weights used.
+    name : str
+        Name of the axis / plant (used in messages).
+    """
+
+    controller: control.StateSpace
+    margins: LoopMargins
+    plant_d: control.StateSpace
+    k_x: np.ndarray
+    k_i: np.ndarray
+    l_pred: np.ndarray
+    m_filt: np.ndarray
+    estimator: str
+    spectral_radius: float
+    dt: float
+    weights: LQGIWeights
+    name: str = "plant"
+    closed_loop_poles: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+
+
+def _positive(name: str, value, allow_zero: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(name, value, "a finite number > 0") from None
+    ok = np.isfinite(v) and (v >= 0 if allow_zero else v > 0)
+    if not ok:
+        raise ConfigError(name, value, "a finite number >= 0" if allow_zero else
+                          "a finite number > 0")
+    return v
+
+
+def _siso_ss(plant, field_name: str) -> control.StateSpace:
+    ss = as_statespace(plant, field=field_name)
+    if ss.ninputs != 1 or ss.noutputs != 1:
+        raise ConfigError(f"{field_name}.shape", (ss.noutputs, ss.ninputs),
+                          "a SISO system (1 output, 1 input); design MIMO axis by axis")
+    return ss
+
+
+def _batched_freqresp(ss: control.StateSpace, pts: np.ndarray) -> np.ndarray:
+    """SISO ``C (p I - A)^-1 B + D`` at many points ``p`` (vectorized solves)."""
+    a = np.asarray(ss.A, float)
+    b = np.asarray(ss.B, float)[:, 0]
+    c = np.asarray(ss.C, float)[0, :]
+    d = float(np.asarray(ss.D, float)[0, 0])
+    n = a.shape[0]
+    if n == 0:
+        return np.full(pts.shape, d, dtype=complex)
+    mats = pts[:, None, None] * np.eye(n)[None] - a[None]
+    x = np.linalg.solve(mats, np.broadcast_to(b.astype(complex), (len(pts), n))[..., None])
+    return x[..., 0] @ c + d
+
+
+def _siso_zeros(ss: control.StateSpace) -> np.ndarray:
+    """Finite transmission zeros of a SISO system (Rosenbrock pencil eigenvalues)."""
+    a, b, c, d = (np.asarray(m, float) for m in (ss.A, ss.B, ss.C, ss.D))
+    n = a.shape[0]
+    if n == 0:
+        return np.zeros(0, complex)
+    big = np.block([[a, b], [c, d]])
+    e = sla.block_diag(np.eye(n), np.zeros((1, 1)))
+    z = sla.eigvals(big, e)
+    return z[np.isfinite(z)]
+
+
+def closed_loop_spectral_radius(plant_d: control.StateSpace,
+                                controller: control.StateSpace) -> tuple[float, np.ndarray]:
+    """Spectral radius of the sampled negative-feedback loop of two discrete SISO systems.
+
+    Parameters
+    ----------
+    plant_d : control.StateSpace
+        Discrete plant ``y = P u``.
+    controller : control.StateSpace
+        Discrete controller ``u = C e``, ``e = -y`` (the reference does not move poles).
+
+    Returns
+    -------
+    rho : float
+        ``max |eig|`` of the closed-loop one-step matrix [-].
+    poles : numpy.ndarray of complex
+        All closed-loop eigenvalues.
+
+    Raises
+    ------
+    ConfigError
+        If the loop is algebraic and ill-posed (``1 + D_c D_p = 0``) or the ``dt`` differ.
+    """
+    if plant_d.dt != controller.dt:
+        raise ConfigError("controller.dt", controller.dt, f"the plant's dt = {plant_d.dt}")
+    ap, bp, cp, dp = (np.asarray(m, float) for m in (plant_d.A, plant_d.B, plant_d.C,
+                                                       plant_d.D))
+    ac, bc, cc, dc = (np.asarray(m, float) for m in (controller.A, controller.B,
+                                                       controller.C, controller.D))
+    # u = cc xc + dc e,  e = -(cp xp + dp u)  ->  (1 + dc dp) u = cc xc - dc cp xp
+    den = 1.0 + float(dc[0, 0] * dp[0, 0])
+    if abs(den) < 1e-12:
+        raise ConfigError("controller.D", float(dc[0, 0]), "1 + D_c D_p != 0 (well-posed loop)")
+    np_, nc = ap.shape[0], ac.shape[0]
+    u_x = np.hstack([-dc @ cp, cc]) / den          # u = u_x [xp; xc]
+    e_x = -np.hstack([cp, np.zeros((1, nc))]) - dp @ u_x
+    a_cl = np.zeros((np_ + nc, np_ + nc))
+    a_cl[:np_, :np_] = ap
+    a_cl[:np_] += bp @ u_x
+    a_cl[np_:, np_:] = ac
+    a_cl[np_:] += bc @ e_x
+    poles = np.linalg.eigvals(a_cl)
+    return float(np.max(np.abs(poles), initial=0.0)), poles
+
+
+def sampled_loop_margins(plant, controller: control.StateSpace, n_grid: int = 20000,
+                         f_min_hz: float | None = None) -> LoopMargins:
+    """Gain, phase margins and peak ``|S|`` of the sampled loop ``L(z) = ZOH(P)(z) C(z)``.
+
+    Parameters
+    ----------
+    plant : control.StateSpace or system accepted by :func:`amblab.systems.as_statespace`
+        SISO plant, continuous (discretized here with ZOH at the controller's ``dt``) or
+        already discrete with the controller's ``dt``.
+    controller : control.StateSpace
+        Discrete SISO controller from ``e`` to ``u``.
+    n_grid : int
+        Number of log-spaced grid frequencies between ``f_min_hz`` and the Nyquist
+        frequency; crossings found on the grid are refined by ``brentq``.
+    f_min_hz : float, optional
+        Lowest frequency [Hz]; default ``min(1e-5 / dt, f_slow / 100)`` with ``f_slow`` the
+        slowest non-integrating pole or zero of the loop (``|ln z| / (2 pi dt)``).
+
+    Returns
+    -------
+    LoopMargins
+
+    Examples
+    --------
+    >>> p = control.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]])    # integrator 1/s
+    >>> c = control.ss([], [], [], [[100.0]], 1e-3)           # P = 100: |L| = 1 near 16 Hz
+    >>> m = sampled_loop_margins(p, c)
+    >>> bool(80 < m.pm_deg < 90), round(m.gm_upper, 1)       # upper limit: loop pole at -1
+    (True, 20.0)
+    """
+    if not is_discrete(controller):
+        raise ConfigError("controller.dt", controller.dt, "a discrete controller (dt > 0)")
+    dt = float(controller.dt)
+    p = _siso_ss(plant, "plant")
+    pd = zoh(p, dt) if not is_discrete(p) else p
+    if pd.dt != dt:
+        raise ConfigError("plant.dt", pd.dt, f"0 (continuous) or the controller's dt = {dt}")
+    c = _siso_ss(controller, "controller")
+    f_nyq = 0.5 / dt
+    if f_min_hz is None:
+        # a decade-and-more below the slowest non-integrating pole or zero of the loop
+        roots = np.concatenate([np.linalg.eigvals(np.asarray(m.A, float)) for m in (pd, c)]
+                               + [_siso_zeros(pd), _siso_zeros(c)])
+        rates = np.abs(np.log(roots[np.abs(roots) > 0].astype(complex))) / (2 * np.pi * dt)
+        rates = rates[rates > 1e-9 / dt]
+        f_lo = min(1e-5 / dt, 1e-2 * float(rates.min(initial=np.inf)))
+    else:
+        f_lo = _positive("f_min_hz", f_min_hz)
+    f = np.concatenate([np.geomspace(f_lo, f_nyq, n_grid)[:-1], [f_nyq]])
+
+    def loop(fr):
+        z = np.exp(2j * np.pi * np.atleast_1d(fr) * dt)
+        return _batched_freqresp(pd, z) * _batched_freqresp(c, z)
+
+    lf = loop(f)
+    im, mag = lf.imag, np.abs(lf)
+
+    # phase crossovers: Im L = 0 with Re L < 0 (negative real axis), incl. Nyquist
+    crossings: list[tuple[float, float]] = []  # (f [Hz], -Re L)
+    for i in np.nonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0)[0]:
+        fc = brentq(lambda x: loop(x)[0].imag, f[i], f[i + 1], xtol=1e-12 * f[i + 1])
+        lc = loop(fc)[0]
+        # (a sign change through a pole on the unit circle is not a crossing)
+        if lc.real < 0 and abs(lc.imag) <= 1e-6 * abs(lc):
+            crossings.append((fc, -lc.real))
+    if lf[-1].real < 0 and abs(lf[-1].imag) <= 1e-9 * mag[-1]:
+        crossings.append((f_nyq, -lf[-1].real))
+    lower = [(1.0 / a, fc) for fc, a in crossings if a > 1.0]
+    upper = [(1.0 / a, fc) for fc, a in crossings if a < 1.0]
+    gm_lo, f_lo_gm = max(lower) if lower else (0.0, np.nan)
+    gm_up, f_up_gm = min(upper) if upper else (np.inf, np.nan)
+
+    # gain crossovers: |L| = 1
+    pm, f_pm = np.inf, np.nan
+    lm = np.log(np.maximum(mag, np.finfo(float).tiny))
+    for i in np.nonzero(np.sign(lm[:-1]) * np.sign(lm[1:]) < 0)[0]:
+        fc = brentq(lambda x: np.log(abs(loop(x)[0])), f[i], f[i + 1],
+                    xtol=1e-12 * f[i + 1])
+        ph = np.degrees(np.angle(loop(fc)[0]))
+        pm_i = (ph + 360.0) % 360.0 - 180.0   # 180 + angle L, wrapped to [-180, 180)
+        if abs(pm_i) < abs(pm):
+            pm, f_pm = pm_i, fc
+
+    # peak |S|
+    s_mag = 1.0 / np.maximum(np.abs(1.0 + lf), np.finfo(float).tiny)
+    i = int(np.argmax(s_mag))
+    lo, hi = f[max(i - 1, 0)], f[min(i + 1, len(f) - 1)]
+    if hi > lo:
+        res = minimize_scalar(lambda x: -1.0 / abs(1.0 + loop(x)[0]), bounds=(lo, hi),
+                              method="bounded", options={"xatol": 1e-10 * hi})
+        f_s, peak = (res.x, -res.fun) if -res.fun > s_mag[i] else (f[i], s_mag[i])
+    else:
+        f_s, peak = f[i], s_mag[i]
+    return LoopMargins(float(gm_lo), float(gm_up), float(pm), float(peak),
+                       float(f_lo_gm), float(f_up_gm), float(f_pm), float(f_s))
+
+
+def design_lqgi(
+    plant_c,
+    dt: float,
+    *,
+    q_y: float,
+    q_i: float,
+    r_u: float,
+    w_process: float,
+    v_meas: float,
+    estimator: str = "current",
+    name: str = "plant",
+    check_plant=None,
+) -> LQGIDesign:
+    """LQG controller with integral action for a continuous SISO plant and sample time.
+
+    Parameters
+    ----------
+    plant_c : control.StateSpace or system accepted by :func:`amblab.systems.as_statespace`
+        Continuous SISO plant (e.g. :func:`amblab.plants.mbc500_axis`).
+    dt : float
+        Sample period [s], > 0.
+    q_y, q_i, r_u, w_process, v_meas : float
+        Weights (keyword-only, required: they must be scaled to the plant's units), see
+        :class:`LQGIWeights`; ``q_y >= 0``, the others > 0. For the MBC500 axes at
+        ``dt = 1e-4`` s, :data:`MBC500_LQGI_WEIGHTS`.
+    estimator : {"current", "predictor"}
+        Current estimator (filter gain ``M``, controller has ``D != 0``) or one-step
+        predictor (``L_p = Phi M`` as returned by :func:`control.dlqe`, ``D = 0``).
+    name : str
+        Axis / plant name used in error messages.
+    check_plant : system, optional
+        Continuous SISO plant the loop is certified with and the margins computed on
+        (default: ``plant_c``). Pass a higher-order or perturbed model to certify the
+        design against it; with ``plant_c`` itself the nominal LQG loop is stable by the
+        separation principle, so the check guards against numerical failure.
+
+    Returns
+    -------
+    LQGIDesign
+        ``plant_d`` is the ZOH model of ``plant_c`` used for the design.
+
+    Raises
+    ------
+    ConfigError
+        Bad arguments (non-positive ``dt`` or weights, unknown estimator, non-SISO or
+        discrete plant) or a Riccati equation without a stabilizing solution.
+    UnstableDesignError
+        If the sampled closed loop ``ZOH(P)`` with the controller has an eigenvalue on or
+        outside the unit circle.
+
+    Examples
+    --------
+    >>> from amblab.plants import mbc500_axis
+    >>> d = design_lqgi(mbc500_axis("XT"), 1e-4, **MBC500_LQGI_WEIGHTS)
+    >>> bool(d.spectral_radius < 1.0), bool(d.margins.peak_s < 3.0)
+    (True, True)
+    """
+    dt = _positive("dt", dt)
+    w = LQGIWeights(
+        q_y=_positive("q_y", q_y, allow_zero=True),
+        q_i=_positive("q_i", q_i),
+        r_u=_positive("r_u", r_u),
+        w_process=_positive("w_process", w_process),
+        v_meas=_positive("v_meas", v_meas),
+    )
+    if estimator not in ("current", "predictor"):
+        raise ConfigError("estimator", estimator, '"current" or "predictor"')
+    p = _siso_ss(plant_c, "plant_c")
+    if is_discrete(p):
+        raise ConfigError("plant_c.dt", p.dt, "a continuous-time plant (dt = 0)")
+    pd = zoh(p, dt)
+    phi, gam = np.asarray(pd.A, float), np.asarray(pd.B, float)
+    cy, dy = np.asarray(pd.C, float), np.asarray(pd.D, float)
+    if np.any(dy != 0.0):
+        raise ConfigError("plant_c.D", dy.tolist(), "a strictly proper plant (D = 0)")
+    n = phi.shape[0]
+
+    # augmented system [x; q]: q[k+1] = q[k] + dt e[k], e = -y = -C x  (regulation, r = 0)
+    a_aug = np.block([[phi, np.zeros((n, 1))], [-dt * cy, np.ones((1, 1))]])
+    b_aug = np.vstack([gam, np.zeros((1, 1))])
+    q_aug = sla.block_diag(w.q_y * cy.T @ cy, [[w.q_i]])
+    r_aug = np.array([[w.r_u]])
+    try:
+        # discrete Riccati equation of the regulator (FPW 1998 Ch. 9, steady-state LQR)
+        s_are = sla.solve_discrete_are(a_aug, b_aug, q_aug, r_aug)
+        k_aug = np.linalg.solve(r_aug + b_aug.T @ s_are @ b_aug, b_aug.T @ s_are @ a_aug)
+        # Kalman filter: control.dlqe returns the PREDICTOR gain L_p = Phi P C^T (CPC^T+V)^-1
+        # (G = Gamma sqrt(W), QN = 1: G QN G^T is then bitwise symmetric, which dlqe checks)
+        l_pred, p_cov, _ = control.dlqe(phi, gam * np.sqrt(w.w_process), cy, [[1.0]],
+                                        [[w.v_meas]])
+    except (np.linalg.LinAlgError, ValueError, control.ControlArgument) as exc:
+        raise ConfigError(f"{name}.weights", w, f"weights with a stabilizing Riccati "
+                          f"solution ({exc})") from exc
+    l_pred = np.asarray(l_pred, float).reshape(n, 1)
+    p_cov = np.asarray(p_cov, float)
+    # current-estimator (filter) gain M = P C^T (C P C^T + V)^-1; L_p = Phi M
+    m_filt = p_cov @ cy.T / (cy @ p_cov @ cy.T + w.v_meas)
+    k_x, k_i = k_aug[:, :n], k_aug[:, n:]
+
+    if estimator == "current":
+        # x_hat = (I - M C) x_bar - M e ;  u = -K x_hat - K_i q
+        # x_bar[k+1] = Phi x_hat + Gamma u = (Phi - Gamma K)(I - M C) x_bar - (Phi - Gamma K) M e
+        #              - Gamma K_i q
+        f_cl = phi - gam @ k_x
+        imc = np.eye(n) - m_filt @ cy
+        a_c = np.block([[f_cl @ imc, -gam @ k_i], [np.zeros((1, n)), np.ones((1, 1))]])
+        b_c = np.vstack([-f_cl @ m_filt, [[dt]]])
+        c_c = np.hstack([-k_x @ imc, -k_i])
+        d_c = k_x @ m_filt
+    else:
+        # x_hat[k+1] = Phi x_hat + Gamma u + L_p (y - C x_hat),  y = -e ;  u = -K x_hat - K_i q
+        a_c = np.block([[phi - gam @ k_x - l_pred @ cy, -gam @ k_i],
+                        [np.zeros((1, n)), np.ones((1, 1))]])
+        b_c = np.vstack([-l_pred, [[dt]]])
+        c_c = np.hstack([-k_x, -k_i])
+        d_c = np.zeros((1, 1))
+    ctrl = control.ss(a_c, b_c, c_c, d_c, dt, inputs=["e"], outputs=["u"],
+                      name=f"lqgi_{name}")
+
+    if check_plant is None:
+        pd_check, what = pd, "ZOH(P)"
+    else:
+        pc = _siso_ss(check_plant, "check_plant")
+        if is_discrete(pc):
+            raise ConfigError("check_plant.dt", pc.dt, "a continuous-time plant (dt = 0)")
+        pd_check, what = zoh(pc, dt), "ZOH(check_plant)"
+    rho, poles = closed_loop_spectral_radius(pd_check, ctrl)
+    if not rho < 1.0:
+        raise UnstableDesignError(
+            f"{name}: sampled closed loop {what} with the LQGi ({estimator} estimator, "
+            f"dt = {dt} s) is unstable: spectral radius {rho:.6g} >= 1")
+    margins = sampled_loop_margins(pd_check, ctrl)
+    return LQGIDesign(ctrl, margins, pd, k_x, k_i, l_pred, m_filt, estimator, rho, dt, w,
+                      name, poles)
+
+
+def _mbc500_defaults() -> tuple[dict[str, float], str]:
+    from ..plants.mbc500 import mbc500_data
+
+    tab = mbc500_data()["lqgi"]
+    return ({k: float(tab[k]) for k in ("q_y", "q_i", "r_u", "w_process", "v_meas")},
+            str(tab["estimator"]))
+
+
+#: Default LQGi weights for the MBC500 axes at ``dt = 1e-4`` s, the same for every axis
+#: (read from ``amblab/data/mbc500.toml``, table ``[lqgi]``, where the margins they give are
+#: listed): ``q_y = 0.1``, ``q_i = 1e3``, ``r_u = 1``, ``w_process = 1e4``, ``v_meas = 1``.
+MBC500_LQGI_WEIGHTS: dict[str, float] = _mbc500_defaults()[0]
+
+
+def design_mbc500_lqgi(dt: float = 1e-4, estimator: str | None = None,
+                       **weights: float) -> list[LQGIDesign]:
+    """LQGi designs for the four MBC500 axes, in the order XT, XR, YT, YR.
+
+    Parameters
+    ----------
+    dt : float
+        Sample period [s] (the paper's loop runs at 10 kHz, ``dt = 1e-4``; the default
+        weights were chosen for that rate).
+    estimator : {"current", "predictor"}, optional
+        See :func:`design_lqgi`; default from the data file (``"current"``).
+    **weights : float
+        Overrides of :data:`MBC500_LQGI_WEIGHTS` (``q_y``, ``q_i``, ``r_u``,
+        ``w_process``, ``v_meas``), applied to every axis.
+
+    Returns
+    -------
+    list of LQGIDesign
+
+    Raises
+    ------
+    ConfigError
+        Unknown weight names or bad values.
+    UnstableDesignError
+        If an axis's sampled closed loop is not stable (the message names the axis).
+
+    Examples
+    --------
+    >>> designs = design_mbc500_lqgi()
+    >>> [d.name for d in designs]
+    ['XT', 'XR', 'YT', 'YR']
+    >>> all(d.margins.peak_s < 3.0 for d in designs)
+    True
+    """
+    from ..plants.mbc500 import AXES, mbc500_axis
+
+    defaults, default_est = _mbc500_defaults()
+    unknown = set(weights) - set(defaults)
+    if unknown:
+        raise ConfigError("weights", sorted(unknown), f"keys among {sorted(defaults)}")
+    wts = {**defaults, **weights}
+    est = default_est if estimator is None else estimator
+    return [design_lqgi(mbc500_axis(a), dt, estimator=est, name=a, **wts) for a in AXES]
