@@ -1,0 +1,70 @@
+"""Plant presets by name, for scenario files (``[plant] preset = "..."``)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import control
+
+from ..errors import ConfigError, ScenarioError
+from ..systems import as_statespace
+from .base import Plant
+from .mbc500 import mbc500_plant
+
+__all__ = ["PLANT_PRESETS", "custom_plant"]
+
+
+def _keys(table: dict, allowed: set[str], fld: str) -> None:
+    extra = sorted(set(table) - allowed)
+    if extra:
+        raise ScenarioError(f"{fld}.{extra[0]}", table[extra[0]], f"one of {sorted(allowed)}")
+
+
+def _mbc500(table: dict) -> Plant:
+    _keys(table, {"preset"}, "plant")
+    return mbc500_plant()
+
+
+def custom_plant(table: dict) -> Plant:
+    """A plant of decoupled SISO axes given in the scenario file.
+
+    ``[[plant.axis]]`` tables with ``name``, either ``num``/``den`` (polynomials in s,
+    highest power first) or ``zeros``/``poles`` (real parts and imaginary parts as
+    ``[re, im]`` pairs or plain reals, rad/s) and ``gain``, and optional ``input_unit`` /
+    ``output_unit``. Each axis gets an input-equivalent disturbance input ``d_<name>``.
+    """
+    _keys(table, {"preset", "axis"}, "plant")
+    axes = table.get("axis")
+    if not isinstance(axes, list) or not axes:
+        raise ScenarioError("plant.axis", axes, "a non-empty array of tables [[plant.axis]]")
+    systems, names, iu, ou = [], [], [], []
+    for i, ax in enumerate(axes):
+        fld = f"plant.axis[{i}]"
+        if not isinstance(ax, dict):
+            raise ScenarioError(fld, ax, "a table")
+        _keys(ax, {"name", "num", "den", "zeros", "poles", "gain", "input_unit",
+                   "output_unit"}, fld)
+        name = ax.get("name", f"y{i}")
+        if {"num", "den"} <= ax.keys():
+            spec = {"num": ax["num"], "den": ax["den"]}
+        elif {"poles", "gain"} <= ax.keys():
+            def roots(v):
+                return [complex(*r) if isinstance(r, list) else complex(r) for r in v]
+            spec = {"zeros": roots(ax.get("zeros", [])), "poles": roots(ax["poles"]),
+                    "gain": ax["gain"]}
+        else:
+            raise ScenarioError(fld, sorted(ax), "num and den, or zeros, poles and gain")
+        try:
+            systems.append(as_statespace(spec, field=fld))
+        except ConfigError as exc:
+            raise ScenarioError(f"{fld}.{exc.field}", exc.value, exc.allowed) from None
+        names.append(str(name))
+        iu.append(str(ax.get("input_unit", "-")))
+        ou.append(str(ax.get("output_unit", "-")))
+    sys = control.append(*systems) if len(systems) > 1 else systems[0]
+    return Plant.from_lti(sys, name="custom", outputs=names, output_units=ou,
+                          inputs=[f"u{n}" for n in names], input_units=iu)
+
+
+#: preset name -> function(scenario [plant] table) -> Plant
+PLANT_PRESETS: dict[str, Callable[[dict], Plant]] = {"mbc500": _mbc500, "custom": custom_plant}

@@ -1,0 +1,133 @@
+"""Stabilizers by name, for scenario files (``[stabilizer] type = "..."``).
+
+Each entry takes the ``[stabilizer]`` table, the :class:`~amblab.plants.Plant` and the sample
+period [s] and returns ``(design, controller)``: whatever the design function returned (kept
+for reports) and the discrete controller ``C1`` from the error to the control inputs.
+Decoupled plants get one SISO design per axis (axis ``i``: output ``i``, control input ``i``);
+``[stabilizer.axis.NAME]`` tables override the common parameters for one axis.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from ..errors import ConfigError, ScenarioError
+from ..plants.base import Plant
+from ..sim.program import block_components
+from .lqgi import MBC500_LQGI_WEIGHTS, design_lqgi
+from .mimo import block_diagonal
+from .pid import design_pid
+
+__all__ = ["STABILIZERS", "AxisDesigns", "siso_axes"]
+
+
+@dataclass
+class AxisDesigns:
+    """Per-axis designs of a decoupled plant."""
+
+    axes: list[str]
+    designs: list
+    kind: str
+
+    def report(self) -> dict:
+        """Margins per axis (for the run's metadata and summary)."""
+        out = {}
+        for ax, d in zip(self.axes, self.designs, strict=True):
+            m = getattr(d, "margins", None)
+            if m is not None:
+                out[ax] = {**m.as_dict(), "spectral_radius": float(d.spectral_radius)}
+        return out
+
+
+def siso_axes(plant: Plant) -> list[control.StateSpace]:
+    """SISO sub-plants of a decoupled plant (output i from control input i).
+
+    Raises
+    ------
+    ConfigError
+        If an output responds to another axis's control input.
+    """
+    ss = plant.statespace(0.0)
+    nu = len(plant.inputs)
+    if len(plant.outputs) != nu:
+        raise ConfigError("stabilizer", plant.name,
+                          "a plant with as many control inputs as outputs for per-axis designs")
+    a, b, c, d = (np.asarray(m, float) for m in (ss.A, ss.B[:, :nu], ss.C, ss.D[:, :nu]))
+    axes: list[control.StateSpace | None] = [None] * nu
+    for sts, ins, outs in block_components(a, b, c, d):
+        if len(outs) != 1 or list(ins) not in ([], [outs[0]]):
+            names = [plant.outputs[o] for o in outs]
+            raise ConfigError("stabilizer", plant.name,
+                              f"structurally decoupled axes for a per-axis design (outputs "
+                              f"{names} share dynamics or inputs)")
+        i = int(outs[0])
+        axes[i] = control.ss(a[np.ix_(sts, sts)], b[np.ix_(sts, [i])], c[np.ix_([i], sts)],
+                             d[np.ix_([i], [i])])
+    return axes
+
+
+def _params(table: dict, axis: str, defaults: dict, kind: str) -> dict:
+    allowed = set(defaults) | {"type", "axis"}
+    extra = sorted(set(table) - allowed)
+    if extra:
+        raise ScenarioError(f"stabilizer.{extra[0]}", table[extra[0]],
+                            f"a {kind} parameter, one of {sorted(allowed)}")
+    per_axis = table.get("axis", {})
+    if not isinstance(per_axis, dict):
+        raise ScenarioError("stabilizer.axis", per_axis, "tables [stabilizer.axis.NAME]")
+    over = per_axis.get(axis, {})
+    extra = sorted(set(over) - set(defaults))
+    if extra:
+        raise ScenarioError(f"stabilizer.axis.{axis}.{extra[0]}", over[extra[0]],
+                            f"one of {sorted(defaults)}")
+    p = {**defaults, **{k: v for k, v in table.items() if k in defaults}, **over}
+    for k, v in p.items():
+        if k == "estimator":
+            continue
+        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v):
+            raise ScenarioError(f"stabilizer.{k}", v, "a finite number")
+    return p
+
+
+def _designs(table: dict, plant: Plant, dt: float, defaults: dict, kind: str, fn):
+    axes = siso_axes(plant)
+    unknown = sorted(set(table.get("axis", {})) - set(plant.outputs))
+    if unknown:
+        raise ScenarioError(f"stabilizer.axis.{unknown[0]}", unknown[0],
+                            f"an axis of the plant, one of {plant.outputs}")
+    designs = []
+    for name, sub in zip(plant.outputs, axes, strict=True):
+        p = _params(table, name, defaults, kind)
+        try:
+            designs.append(fn(sub, dt, p, name))
+        except ConfigError as exc:
+            raise ScenarioError(f"stabilizer.{exc.field}", exc.value, exc.allowed) from None
+    return designs
+
+
+def _lqgi(table: dict, plant: Plant, dt: float):
+    defaults = {**MBC500_LQGI_WEIGHTS, "estimator": "current"}
+    designs = _designs(table, plant, dt, defaults, "lqgi",
+                       lambda sub, dt, p, name: design_lqgi(sub, dt, name=name, **p))
+    ctrl = block_diagonal([d.controller for d in designs])
+    return AxisDesigns(list(plant.outputs), designs, "lqgi"), ctrl
+
+
+def _pid(table: dict, plant: Plant, dt: float):
+    defaults = {"kp": None, "ki": 0.0, "kd": 0.0, "tau_d_s": None}
+    for key in ("kp", "tau_d_s"):
+        if key not in table and not all(key in a for a in table.get("axis", {}).values()):
+            raise ScenarioError(f"stabilizer.{key}", None, "a number (required for a PID)")
+    defaults = {k: (0.0 if v is None else v) for k, v in defaults.items()}
+    designs = _designs(table, plant, dt, defaults, "pid",
+                       lambda sub, dt, p, name: design_pid(p["kp"], p["ki"], p["kd"],
+                                                           p["tau_d_s"], dt))
+    return AxisDesigns(list(plant.outputs), designs, "pid"), block_diagonal(designs)
+
+
+#: stabilizer type -> function(table, plant, dt) -> (design, controller)
+STABILIZERS: dict[str, Callable] = {"lqgi": _lqgi, "pid": _pid}

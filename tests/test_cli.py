@@ -1,0 +1,234 @@
+"""Tests of the command line (amblab.cli) and the progress bar (amblab.progress).
+
+``main(argv)`` runs in-process and returns the exit code; ``run`` goes through the real
+runner on short scenarios (output directory, table, exit codes, nothing left behind on
+Ctrl-C or on an unstable design).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import signal
+import tomllib
+from importlib import resources
+
+import numpy as np
+
+from amblab import __version__
+from amblab.cli import format_summary_table, main
+from amblab.progress import Progress, format_duration
+from amblab.results import Results
+
+EXAMPLE = "mbc500-lqgi"
+
+
+def _example_file_text(name: str) -> str:
+    return (resources.files("amblab") / "examples" / f"{name}.toml").read_text(encoding="utf-8")
+
+
+def _one_line_error(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("amblab: error: "), err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+# ------------------------------------------------------------------------- examples, example
+def test_examples_lists_names_and_descriptions(capsys):
+    assert main(["examples"]) == 0
+    out = capsys.readouterr().out
+    lines = out.strip().splitlines()
+    desc = tomllib.loads(_example_file_text(EXAMPLE))["meta"]["description"]
+    assert any(line.startswith(EXAMPLE) and line.endswith(desc) for line in lines), out
+
+
+def test_example_prints_the_toml(capsys):
+    assert main(["example", EXAMPLE]) == 0
+    out = capsys.readouterr().out
+    assert tomllib.loads(out)["meta"]["name"] == tomllib.loads(_example_file_text(EXAMPLE))[
+        "meta"
+    ]["name"]
+    assert out.rstrip("\n") == _example_file_text(EXAMPLE).rstrip("\n")
+
+
+def test_unknown_example_lists_the_available_names(capsys):
+    assert main(["example", "no-such-example"]) == 2
+    captured = capsys.readouterr()
+    line = _one_line_error(captured.err)
+    assert "no-such-example" in line and EXAMPLE in line
+    assert captured.out == ""
+
+
+def test_run_unknown_example(capsys, tmp_path):
+    assert main(["run", "--example", "nope", "--out", str(tmp_path / "o")]) == 2
+    assert EXAMPLE in _one_line_error(capsys.readouterr().err)
+    assert not (tmp_path / "o").exists()
+
+
+def test_run_missing_scenario_file(capsys, tmp_path):
+    missing = tmp_path / "missing.toml"
+    out = tmp_path / "out"
+    assert main(["run", str(missing), "--out", str(out)]) == 2
+    line = _one_line_error(capsys.readouterr().err)
+    assert "missing.toml" in line
+    assert not out.exists()
+
+
+def test_run_invalid_toml(capsys, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[simulation\ndt_s = 1e-4\n")
+    assert main(["run", str(bad), "--out", str(tmp_path / "out")]) == 2
+    assert "TOML" in _one_line_error(capsys.readouterr().err)
+
+
+def test_run_needs_exactly_one_source(capsys, tmp_path):
+    assert main(["run"]) == 2
+    assert "--example" in _one_line_error(capsys.readouterr().err)
+    f = tmp_path / "a.toml"
+    f.write_text("")
+    assert main(["run", str(f), "--example", EXAMPLE]) == 2
+    _one_line_error(capsys.readouterr().err)
+
+
+def test_version_and_usage(capsys):
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"amblab {__version__}"
+    assert main([]) == 2  # a command is required (argparse usage error)
+    assert main(["frobnicate"]) == 2
+
+
+# ------------------------------------------------------------------- run, the real runner
+def _short_scenario(tmp_path, duration_s: float = 0.2, extra: str = "") -> str:
+    text = _example_file_text(EXAMPLE).replace("duration_s = 2.0", f"duration_s = {duration_s}")
+    text = text.replace("end_s = 0.5", "end_s = 0.1").replace("start_s = 1.0", "start_s = 0.1")
+    text = text.replace("end_s = 2.0", f"end_s = {duration_s}") + extra
+    path = tmp_path / "short.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def test_run_writes_results_and_prints_table(capsys, tmp_path):
+    out = tmp_path / "demo"
+    assert main(["run", _short_scenario(tmp_path), "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert {"results.h5", "summary.json", "speed.png", "time_y.png", "spectrum_y.png"} <= {
+        p.name for p in out.iterdir()
+    }
+    assert str(out) in captured.out
+    table = captured.out.splitlines()
+    header = next(line for line in table if line.startswith("window"))
+    assert "RMS" in header and "1x amplitude" in header
+    row = next(line for line in table if line.startswith("steady") and " XT " in line)
+    assert "dB re 1 V" in row
+    assert "running" in captured.err
+
+
+def test_run_quiet_no_plots(capsys, tmp_path):
+    out = tmp_path / "o"
+    assert main(["run", _short_scenario(tmp_path), "--out", str(out), "--quiet",
+                 "--no-plots"]) == 0
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err == ""
+    assert sorted(p.name for p in out.iterdir()) == ["results.h5", "summary.json"]
+
+
+def test_run_interrupted_exits_130_and_leaves_nothing(capsys, tmp_path):
+    """A real SIGINT during a long run: exit 130 and no results written."""
+    path = _short_scenario(tmp_path, duration_s=300.0)
+    out = tmp_path / "o"
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.setitimer(signal.ITIMER_REAL, 0.0)
+    previous = signal.signal(signal.SIGALRM, lambda *_: os.kill(os.getpid(), signal.SIGINT))
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 2.5)
+        assert main(["run", path, "--out", str(out), "--quiet"]) == 130
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+        signal.signal(signal.SIGINT, old)
+    assert "interrupted" in capsys.readouterr().err
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["short.toml"]
+
+
+def test_run_unstable_design_is_one_line_and_writes_nothing(capsys, tmp_path):
+    """A PD too weak to hold the open-loop unstable MBC500 is refused before simulation."""
+    path = tmp_path / "weak.toml"
+    text = _example_file_text(EXAMPLE).replace(
+        'type = "lqgi"            #', 'type = "pid"\nkp = 0.05\ntau_d_s = 1e-4\n#').replace(
+        'estimator = "current"\n', "")
+    path.write_text(text)
+    out = tmp_path / "o"
+    assert main(["run", str(path), "--out", str(out), "--quiet"]) == 2
+    line = _one_line_error(capsys.readouterr().err)
+    assert "spectral radius" in line and "Hz" in line
+    assert not out.exists()
+
+
+def test_format_summary_table_zero_speed_shows_dash():
+    n = 1000
+    t = np.arange(n) * 1e-4
+    r = Results(t, {"y": np.ones((n, 1)) * 1e-6}, {"y": ["XT"]}, {"y": ["m"]}, np.zeros(n),
+                np.zeros(n))
+    lines = format_summary_table(r.summary()).splitlines()
+    assert lines[1].split() == ["whole", "y", "XT", "1", "\u00b5m", "-"]
+
+
+# ------------------------------------------------------------------------------- progress
+class _Clock:
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+class _Tty(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_silent_for_short_runs():
+    clock, out = _Clock(), _Tty()
+    p = Progress(100, "run", stream=out, min_seconds=1.0, clock=clock)
+    for k in range(101):
+        clock.t = k * 0.009
+        p.update(k)
+    p.close()
+    assert out.getvalue() == ""
+
+
+def test_progress_tty_rewrites_one_line_with_eta():
+    clock, out = _Clock(), _Tty()
+    p = Progress(1000, "mbc500", stream=out, min_seconds=1.0, scale=1e-3, unit="s", clock=clock)
+    clock.t = 10.0
+    p(500, 1000)  # callback form
+    text = out.getvalue()
+    assert text.startswith("\r") and "\n" not in text
+    assert "mbc500" in text and " 50%" in text and "0.50/1.00 s" in text
+    assert "elapsed 0:10" in text and "ETA 0:10" in text
+    clock.t = 20.0
+    p.update(1000)
+    p.close()
+    final = out.getvalue().split("\r")[-1]
+    assert final.endswith("\n") and "100%" in final and "ETA 0:00" in final
+
+
+def test_progress_log_prints_occasional_lines():
+    clock, out = _Clock(), io.StringIO()
+    with Progress(10_000, "run", stream=out, min_seconds=0.5, clock=clock) as p:
+        for k in range(10_001):
+            clock.t = k * 1e-3
+            p.update(k)
+    lines = out.getvalue().splitlines()
+    assert "\r" not in out.getvalue()
+    assert 5 <= len(lines) <= 12
+    assert "100%" in lines[-1] and "10000/10000 steps" in lines[-1]
+
+
+def test_format_duration():
+    assert format_duration(0) == "0:00"
+    assert format_duration(61) == "1:01"
+    assert format_duration(float("inf")) == "--:--"
