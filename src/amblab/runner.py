@@ -30,6 +30,7 @@ from . import __version__
 from .errors import ScenarioError
 from .plants.base import Plant
 from .plants.presets import PLANT_PRESETS
+from .plugins import PLUGINS
 from .results import Results, Window
 from .scenario import Scenario, load_scenario
 from .sim import LoopBuilder, Program, simulate
@@ -38,36 +39,14 @@ from .stabilizers.from_table import STABILIZERS
 
 __all__ = ["run", "build_loop", "Loop", "resolve_plant", "PLUGINS"]
 
-#: plug-in type -> function(builder, table, field, plant, dt) -> output signal name.
-#: The method issues register their plug-ins here.
-PLUGINS: dict[str, Callable] = {}
+def resolve_plant(table: dict | Plant) -> Plant:
+    """The plant named by a scenario's ``[plant]`` table.
 
-
-def _plugin_lti(b: LoopBuilder, table: dict, fld: str, plant: Plant, dt: float, i: int) -> str:
-    """A user plug-in: a discrete LTI filter from the error ``e`` to ``w`` per axis."""
-    allowed = {"type", "on_s", "num", "den"}
-    extra = sorted(set(table) - allowed)
-    if extra:
-        raise ScenarioError(f"{fld}.{extra[0]}", table[extra[0]], f"one of {sorted(allowed)}")
-    for key in ("num", "den"):
-        if key not in table:
-            raise ScenarioError(f"{fld}.{key}", None, "a list of coefficients in z^-1 powers")
-    try:
-        tf = control.tf(np.asarray(table["num"], float), np.asarray(table["den"], float), dt)
-    except Exception as exc:  # python-control raises several kinds for bad polynomials
-        raise ScenarioError(f"{fld}.num", table["num"], f"a valid polynomial ({exc})") from None
-    ss = control.ss(tf)
-    n = len(plant.outputs)
-    name = f"plugin{i}"
-    b.lti(name, control.append(*([ss] * n)) if n > 1 else ss, u="e", y=f"{name}_raw")
-    return f"{name}_raw"
-
-
-PLUGINS["lti"] = _plugin_lti
-
-
-def resolve_plant(table: dict) -> Plant:
-    """The plant named by a scenario's ``[plant]`` table."""
+    From Python, ``Scenario.plant`` may also be a :class:`~amblab.plants.Plant` (for instance
+    ``Plant.from_lti(my_python_control_model)``).
+    """
+    if isinstance(table, Plant):
+        return table
     preset = table.get("preset")
     if preset not in PLANT_PRESETS:
         raise ScenarioError("plant.preset", preset, f"one of {sorted(PLANT_PRESETS)}")

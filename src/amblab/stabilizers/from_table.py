@@ -129,5 +129,24 @@ def _pid(table: dict, plant: Plant, dt: float):
     return AxisDesigns(list(plant.outputs), designs, "pid"), block_diagonal(designs)
 
 
+def _given(table: dict, plant: Plant, dt: float):
+    """A controller the user brings (Python API): ``{"type": "given", "controller": sys}``."""
+    extra = sorted(set(table) - {"type", "controller"})
+    if extra:
+        raise ScenarioError(f"stabilizer.{extra[0]}", table[extra[0]], "type and controller")
+    sys = table.get("controller")
+    if not isinstance(sys, control.LTI):
+        raise ScenarioError("stabilizer.controller", type(sys).__name__,
+                            "a discrete python-control StateSpace or TransferFunction")
+    ss = control.ss(sys)
+    if not ss.dt or abs(float(ss.dt) - dt) > 1e-12 * dt:
+        raise ScenarioError("stabilizer.controller.dt", ss.dt, f"the scenario's dt_s = {dt}")
+    nu, ny = len(plant.inputs), len(plant.outputs)
+    if ss.ninputs != ny or ss.noutputs != nu:
+        raise ScenarioError("stabilizer.controller", f"{ss.ninputs} in, {ss.noutputs} out",
+                            f"{ny} inputs (errors) and {nu} outputs (control inputs)")
+    return None, ss
+
+
 #: stabilizer type -> function(table, plant, dt) -> (design, controller)
-STABILIZERS: dict[str, Callable] = {"lqgi": _lqgi, "pid": _pid}
+STABILIZERS: dict[str, Callable] = {"lqgi": _lqgi, "pid": _pid, "given": _given}

@@ -1,0 +1,62 @@
+"""A user plug-in: any discrete LTI filter from the error ``e`` to ``w``, the same on each axis."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+
+from ..errors import ConfigError, ScenarioError
+from ..plants.base import Plant
+from ..sim.program import LoopBuilder
+from ..systems import as_statespace
+
+__all__ = ["lti_plugin"]
+
+
+def lti_plugin(b: LoopBuilder, table: dict, fld: str, plant: Plant, dt: float, i: int) -> str:
+    """Add ``w = F(z) e`` per axis; ``[[plugin]] type = "lti"``, ``num``/``den`` in z^-1.
+
+    Parameters
+    ----------
+    b : LoopBuilder
+    table : dict
+        ``{"type": "lti", "on_s": t, "num": [...], "den": [...]}``, coefficients of
+        ``F(z^-1) = (n0 + n1 z^-1 + ...) / (d0 + d1 z^-1 + ...)`` (MATLAB ``filter`` order).
+    fld : str
+        Field path for error messages (``plugin[0]``).
+    plant : Plant
+    dt : float
+        Sample period [s].
+    i : int
+        Index of the plug-in.
+
+    Returns
+    -------
+    str
+        Name of the raw (ungated) output signal.
+    """
+    allowed = {"type", "on_s", "num", "den"}
+    extra = sorted(set(table) - allowed)
+    if extra:
+        raise ScenarioError(f"{fld}.{extra[0]}", table[extra[0]], f"one of {sorted(allowed)}")
+    coef = {}
+    for key in ("num", "den"):
+        val = table.get(key)
+        arr = np.asarray(val, float) if isinstance(val, list) and val else None
+        if arr is None or arr.ndim != 1 or not np.all(np.isfinite(arr)):
+            raise ScenarioError(f"{fld}.{key}", val, "a non-empty list of finite coefficients "
+                                "in powers of z^-1")
+        coef[key] = arr
+    if coef["den"][0] == 0:
+        raise ScenarioError(f"{fld}.den", table["den"], "a leading coefficient != 0 (causal)")
+    n = max(len(coef["num"]), len(coef["den"]))
+    num = np.pad(coef["num"], (0, n - len(coef["num"])))
+    den = np.pad(coef["den"], (0, n - len(coef["den"])))
+    try:
+        ss = as_statespace((num, den), dt=dt, field=fld)
+    except ConfigError as exc:
+        raise ScenarioError(f"{fld}.{exc.field}", exc.value, exc.allowed) from None
+    name = f"plugin{i}"
+    ny = len(plant.outputs)
+    b.lti(name, control.append(*([ss] * ny)) if ny > 1 else ss, u="e", y=f"{name}_raw")
+    return f"{name}_raw"
