@@ -145,6 +145,22 @@ def test_gate_switches_on_at_time():
     assert np.all(y[:100] == 0.0) and np.all(y[100:] == 1.0)
 
 
+def test_modulator_follows_the_measured_angle():
+    """y = u cos(2 theta_meas + phase) on a ramp, against the closed form."""
+    b = LoopBuilder(DT)
+    b.signal("x", 2)
+    b.modulate("y", "x", order=2.0, phase_rad=-np.pi / 2)
+    prog = b.build()
+    n = 5000
+    t = np.arange(n) * DT
+    theta = 2 * np.pi * (50.0 * t + 0.5 * 40.0 * t**2)  # 50 Hz + 40 Hz/s
+    x = np.column_stack([np.ones(n), 1.0 + t])
+    y = simulate(prog, n, exo={"x": x}, theta_meas_rad=theta)["y"]
+    assert np.allclose(y, x * np.sin(2 * theta)[:, None], atol=1e-12)
+    with pytest.raises(ConfigError, match="LTI at constant speed"):
+        assemble_lti(prog, 50.0)
+
+
 def _counter(min_speed_hz=0.0, n=10):
     b = LoopBuilder(DT)
     b.signal("x", 1)

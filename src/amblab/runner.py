@@ -27,6 +27,7 @@ import control
 import numpy as np
 
 from . import __version__
+from .analysis.metrics import convergence_time
 from .errors import ScenarioError
 from .plants.base import Plant
 from .plants.presets import PLANT_PRESETS
@@ -216,8 +217,36 @@ def run(scenario: Scenario | str, *, progress: Callable[[int, int], None] | None
         else:
             chans[name], units[name] = [f"{name}{i}" for i in range(w)], ["-"] * w
     windows = [Window(w.name, w.start_s, w.end_s) for w in scn.windows]
+    tables = {}
+    conv = _convergence(out, loop, scn, chans)
+    if conv:
+        tables["convergence_s"] = conv
     signals = [s for s in scn.signals if s in out]
     return Results(time_s=out["t_s"], signals={k: out[k] for k in record}, channels=chans,
                    units=units, speed_hz=loop.speed_hz, theta_rad=loop.theta_rad,
                    scenario_toml=scn.text, meta=meta, windows=windows, orders=scn.orders,
-                   summary_signals=signals)
+                   summary_signals=signals, tables=tables)
+
+
+def _convergence(out: dict, loop: Loop, scn: Scenario, chans: dict) -> dict:
+    """Convergence time [s] of each summarized signal after each plug-in switch-on.
+
+    Moving RMS over one revolution at the switch-on speed (10 ms at zero speed), 5 % band
+    (:func:`amblab.analysis.metrics.convergence_time`); ``null`` if it never settles.
+    """
+    table = {}
+    for j, t_on in enumerate(loop.plugin_on_s):
+        k_on = int(round(t_on / scn.dt_s))
+        sp = abs(float(loop.speed_hz[min(k_on, len(loop.speed_hz) - 1)]))
+        window = 1.0 / sp if sp > 0 else 0.01
+        if k_on * scn.dt_s < window or (scn.duration_s - t_on) < 3 * window:
+            continue
+        entry: dict = {"on_s": t_on, "window_s": window}
+        for name in scn.signals:
+            if name not in out:
+                continue
+            c = np.atleast_1d(convergence_time(out["t_s"], out[name], t_on, window_s=window))
+            entry[name] = {ch: (float(v) if np.isfinite(v) else None)
+                           for ch, v in zip(chans[name], c, strict=True)}
+        table[f"plugin{j}"] = entry
+    return table

@@ -31,6 +31,7 @@ __all__ = [
     "OP_GATE",
     "OP_TVSOS",
     "OP_ANGLE_LTI",
+    "OP_MODULATE",
     "SIG_T",
     "SIG_SPEED",
     "SIG_THETA",
@@ -47,6 +48,7 @@ OP_GAIN = 3  # y = K u (dense matrix)
 OP_GATE = 4  # y = u for t_on <= t < t_off, else 0
 OP_TVSOS = 5  # cascade of biquads whose coefficients follow the measured speed
 OP_ANGLE_LTI = 6  # discrete state space advanced on rotor-angle events, output held
+OP_MODULATE = 7  # y = u cos(order * theta_meas + phase): coefficients driven by the angle
 
 SIG_T = 0
 SIG_SPEED = 1
@@ -193,6 +195,10 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                     state[s0 + 2 * sct + 1] = bb2 * x - aa2 * y
                     x = y
                 sig[out_idx[o0]] = x
+            elif op == OP_MODULATE:
+                cth = math.cos(par[p0] * sig[SIG_THETA_MEAS] + par[p0 + 1])
+                for i in range(no):
+                    sig[out_idx[o0 + i]] = sig[in_idx[i0 + i]] * cth
             elif op == OP_ANGLE_LTI:
                 n = ipar[q0]
                 npr = ipar[q0 + 2]  # events per revolution

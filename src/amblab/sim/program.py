@@ -46,7 +46,8 @@ class BlockSpec:
     Attributes
     ----------
     kind : str
-        ``plant``, ``lti``, ``sum``, ``gain``, ``gate``, ``tvsos`` or ``angle_lti``.
+        ``plant``, ``lti``, ``sum``, ``gain``, ``gate``, ``tvsos``, ``modulate`` or
+        ``angle_lti``.
     name : str
         Block name (unique).
     inputs : list of str
@@ -338,6 +339,17 @@ class LoopBuilder:
                 raise ConfigError(f"{name}.sections[{i}].kind", kind, '"notch" or "fixed"')
         self._add(BlockSpec("tvsos", name, [u], y, {"sections": np.array(secs, float)}))
 
+    def modulate(self, y: str, u: str, order: float, phase_rad: float = 0.0) -> None:
+        """``y = u cos(order * theta_meas + phase_rad)``: a gain driven by the rotor angle.
+
+        With ``phase_rad = -pi/2`` it multiplies by ``sin(order * theta)``; demodulators and
+        synchronous feed-forward (generalized notch filters) are built from it.
+        """
+        if not (math.isfinite(order) and math.isfinite(phase_rad)):
+            raise ConfigError(f"modulate {y}.order", (order, phase_rad), "finite numbers")
+        self._add(BlockSpec("modulate", f"mod:{y}", [u], y,
+                            {"order": float(order), "phase": float(phase_rad)}))
+
     def angle_lti(self, name: str, sys, u: str | Sequence[str], y: str, events_per_rev: int,
                   min_speed_hz: float = 0.0) -> None:
         """Discrete LTI block advanced on rotor-angle events, output held between events.
@@ -506,6 +518,9 @@ def _lower(s: BlockSpec, in_idx: np.ndarray, out_idx: np.ndarray, dt: float):
                np.zeros(1, np.int64), np.zeros(0))
     elif s.kind == "gate":
         yield (K.OP_GATE, 1, in_idx, out_idx, np.array([d["t_on"], d["t_off"]], f64),
+               np.zeros(1, np.int64), np.zeros(0))
+    elif s.kind == "modulate":
+        yield (K.OP_MODULATE, 1, in_idx, out_idx, np.array([d["order"], d["phase"]], f64),
                np.zeros(1, np.int64), np.zeros(0))
     elif s.kind == "tvsos":
         secs = d["sections"]

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from ..analysis.iso import iso_zone
 from ..errors import ConfigError, ScenarioError
 from ..plants.base import Plant
 from ..sim.program import block_components
@@ -39,7 +40,8 @@ class AxisDesigns:
         for ax, d in zip(self.axes, self.designs, strict=True):
             m = getattr(d, "margins", None)
             if m is not None:
-                out[ax] = {**m.as_dict(), "spectral_radius": float(d.spectral_radius)}
+                out[ax] = {**m.as_dict(), "spectral_radius": float(d.spectral_radius),
+                           "iso_zone": iso_zone(m.peak_s)}
         return out
 
 
