@@ -8,17 +8,21 @@ Ctrl-C or on an unstable design).
 from __future__ import annotations
 
 import io
+import json
 import os
 import signal
 import tomllib
 from importlib import resources
 
+import h5py
 import numpy as np
+import pytest
 
 from amblab import __version__
 from amblab.cli import format_summary_table, main
 from amblab.progress import Progress, format_duration
 from amblab.results import Results
+from amblab.scenario import example_names, example_text
 
 EXAMPLE = "mbc500-lqgi"
 
@@ -232,3 +236,20 @@ def test_format_duration():
     assert format_duration(0) == "0:00"
     assert format_duration(61) == "1:01"
     assert format_duration(float("inf")) == "--:--"
+
+
+@pytest.mark.parametrize("name", example_names())
+def test_every_builtin_example_runs(name, tmp_path):
+    """`amblab run --example NAME` end to end; the summary holds every window and signal."""
+    out = tmp_path / name
+    assert main(["run", "--example", name, "--out", str(out), "--quiet", "--no-plots"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    scn = tomllib.loads(example_text(name))
+    assert [w["name"] for w in summary["windows"]] == [w["name"] for w in
+                                                       scn["analysis"]["window"]]
+    for w in summary["windows"]:
+        assert set(w["signals"]) == set(scn["analysis"]["signals"])
+    with h5py.File(out / "results.h5", "r") as f:
+        assert f["signals/y"].dtype == np.float64
+        assert f["signals/y"].shape == (round(scn["simulation"]["duration_s"] /
+                                              scn["simulation"]["dt_s"]), 4)

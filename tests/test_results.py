@@ -286,8 +286,8 @@ def test_from_hdf5_refuses_other_files(tmp_path):
 def test_write_results_writes_everything(tmp_path):
     out = tmp_path / "run"
     files = write_results(_sinusoid_results(), out)
-    names = ["results.h5", "summary.json", "speed.png", "time_y.png", "spectrum_y.png",
-             "time_u.png", "spectrum_u.png"]
+    names = ["results.h5", "summary.json", "speed.png", "time_y.png", "zoom_y.png",
+             "spectrum_y.png", "time_u.png", "zoom_u.png", "spectrum_u.png"]
     assert list(files) == names
     assert sorted(os.listdir(out)) == sorted(names)
     for name in names:
@@ -388,7 +388,7 @@ def test_plot_long_record_and_zero_speed(tmp_path):
     r = Results(t, {"y": y}, {"y": ["XT"]}, {"y": ["m"]}, speed, theta,
                 windows=[Window("levitate", 0.0, 2.0), Window("spin", 3.0, 6.0)], orders=[1, 2])
     out = r.plot(tmp_path / "figs")
-    assert [p.name for p in out] == ["speed.png", "time_y.png", "spectrum_y.png"]
+    assert [p.name for p in out] == ["speed.png", "time_y.png", "zoom_y.png", "spectrum_y.png"]
     s = r.summary()
     assert s["windows"][0]["signals"]["y"]["XT"]["harmonics"] is None
     assert s["windows"][1]["signals"]["y"]["XT"]["harmonics"]["1"]["amplitude"] == pytest.approx(

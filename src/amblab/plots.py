@@ -29,7 +29,8 @@ from .errors import ConfigError
 if TYPE_CHECKING:
     from .results import Results
 
-__all__ = ["plot_time_traces", "plot_spectra", "plot_speed", "plot_all", "si_scale"]
+__all__ = ["plot_time_traces", "plot_zoom", "plot_spectra", "plot_speed", "plot_all",
+           "si_scale"]
 
 _TRACE_POINTS = 2000  # min/max bins drawn per time trace (about the figure's pixel width)
 _SPECTRUM_POINTS = 8000  # peak-hold bins drawn per spectrum
@@ -221,6 +222,62 @@ def _draw_time_traces(fig: Figure, results: Results, signal: str) -> None:
     fig.suptitle(_title(results, f"signal '{signal}' over time"))
 
 
+_ZOOM_REVS = 5  # revolutions shown at the end of each window in the zoomed traces
+_ZOOM_STILL_S = 0.02  # time shown when the rotor does not turn [s]
+
+
+def _zoom_span(results: Results, window) -> slice:
+    """The last few revolutions (or 20 ms at standstill) of a window's analyzed span."""
+    span, _ = results.window_span(window)
+    speed = float(np.mean(np.abs(results.speed_hz[span])))
+    dur = _ZOOM_REVS / speed if speed > 0 else _ZOOM_STILL_S
+    n = max(2, int(round(dur / results.dt_s)))
+    return slice(max(span.start, span.stop - n), span.stop)
+
+
+def _draw_zoom(fig: Figure, results: Results, signal: str) -> None:
+    _check_signal(results, signal)
+    x = results.signals[signal]
+    spans = [(_window_color(i), w, _zoom_span(results, w)) for i, w in enumerate(results.windows)]
+    axes = fig.subplots(x.shape[1], 1, sharex=True, squeeze=False)[:, 0]
+    for j, ax in enumerate(axes):
+        ch, unit = results.channels[signal][j], results.units[signal][j]
+        big = max(float(np.max(np.abs(x[sl, j]))) for _, _, sl in spans)
+        factor, shown_unit = si_scale(big, unit)
+        for color, w, sl in spans:
+            t = results.time_s[sl] - results.time_s[sl.start]
+            ax.plot(1e3 * t, x[sl, j] * factor, color=color, lw=1.0,
+                    label=f"{w.name}: from {results.time_s[sl.start]:.4g} s")
+        ax.set_ylabel(f"{ch} [{shown_unit}]" if shown_unit else ch)
+        ax.grid(True, alpha=0.4)
+    axes[-1].set_xlabel("time from the start of the segment [ms]")
+    _figure_legend(fig, axes[0], title=f"last {_ZOOM_REVS} revolutions of each window")
+    fig.suptitle(_title(results, f"signal '{signal}', end of each window"))
+
+
+def plot_zoom(results: Results, signal: str, path: str | os.PathLike) -> Path:
+    """Overlay of the last revolutions of each analysis window (before/after in time).
+
+    Parameters
+    ----------
+    results : Results
+        The run.
+    signal : str
+        Name of a recorded signal.
+    path : str or PathLike
+        PNG file to write.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    _check_signal(results, signal)
+    fig = _new_figure(_time_size(results.signals[signal].shape[1] - 1), None)
+    _draw_zoom(fig, results, signal)
+    return _save(fig, path)
+
+
 def plot_time_traces(results: Results, signal: str, path: str | os.PathLike) -> Path:
     """Time traces of one signal, one panel per channel, with the rotor speed below.
 
@@ -360,7 +417,7 @@ def _file_stem(signal: str) -> str:
 
 
 def plot_all(results: Results, outdir: str | os.PathLike, *, show: bool = False) -> list[Path]:
-    """Write ``speed.png`` and, per summarized signal, ``time_<s>.png`` and ``spectrum_<s>.png``.
+    """Write ``speed.png`` and per summarized signal ``time_``, ``zoom_``, ``spectrum_<s>.png``.
 
     Parameters
     ----------
@@ -395,6 +452,10 @@ def plot_all(results: Results, outdir: str | os.PathLike, *, show: bool = False)
         jobs.append(
             (f"time_{stem}.png", _time_size(width),
              lambda fig, s=signal: _draw_time_traces(fig, results, s))
+        )
+        jobs.append(
+            (f"zoom_{stem}.png", _time_size(width - 1),
+             lambda fig, s=signal: _draw_zoom(fig, results, s))
         )
         jobs.append(
             (f"spectrum_{stem}.png", _spectra_size(width),
