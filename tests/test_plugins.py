@@ -73,3 +73,34 @@ def test_user_brings_plant_and_controller_as_python_control_models():
     res = amblab.run(scn2)
     assert np.max(np.abs(res.signals["y"] - ref.signals["y"])) < 1e-12 * np.max(
         np.abs(ref.signals["y"])) + 1e-15
+
+
+def test_speed_dependent_plant_through_the_runner_is_certified_over_the_grid():
+    """A gyroscopic toy rotor (A depends on speed) with a user controller on a speed ramp."""
+    def sys_at(speed_hz):
+        w = 2 * np.pi * speed_hz
+        g = 0.02  # gyroscopic coupling [-]
+        a = np.array([[0, 1, 0, 0], [1e4, -1.0, 0, -g * w], [0, 0, 0, 1], [0, g * w, 1e4, -1.0]])
+        b = np.array([[0, 0], [1, 0], [0, 0], [0, 1]], float)
+        c = np.array([[1, 0, 0, 0], [0, 0, 1, 0]], float)
+        return control.ss(a, np.hstack([b, b]), c, np.zeros((2, 4)))
+
+    plant = Plant("toy gyro", ["x", "y"], ["m", "m"], ["ux", "uy"], ["N/kg", "N/kg"], 2,
+                  ["dx", "dy"], True, sys_at)
+    from amblab.stabilizers.pid import design_pid
+
+    pd = design_pid(3e4, 0.0, 60.0, 2e-4, DT)
+    scn = _scenario("")
+    scn.plant = plant
+    scn.stabilizer = {"type": "given", "controller": control.append(pd, pd)}
+    scn.disturbances = [d for d in scn.disturbances if d.kind == "noise"]
+    scn.disturbances[0] = type(scn.disturbances[0])(
+        type="noise", kind="noise", channels=("x", "y"), where="sensor", std=1e-6, seed=1)
+    from amblab.disturbances import Hold, PiecewiseSpeed, Ramp
+
+    scn.speed = PiecewiseSpeed(0.0, [Ramp(0.3, 100.0), Hold(0.1)])
+    res = amblab.run(scn)
+    cert = res.meta["certificate"]
+    assert len(cert["speeds_hz"]) == 9 and cert["speeds_hz"][-1] == pytest.approx(100.0)
+    assert max(cert["spectral_radius"]) < 1.0
+    assert np.all(np.isfinite(res.signals["y"]))

@@ -157,7 +157,7 @@ def _certify_loop(loop: Loop) -> Certificate:
     lo, hi = float(np.min(loop.speed_hz)), float(np.max(loop.speed_hz))
     speeds = np.linspace(lo, hi, 5) if hi > lo else [lo]
     if loop.plant.speed_dependent:
-        grid = loop.program.specs[0].data["grid"]
+        grid = next(sp for sp in loop.program.specs if sp.name == "P").data["grid"]
         speeds = np.asarray(grid)
     t_on = max(loop.plugin_on_s, default=0.0)
     return certify(loop.program, speeds, t_on_s=t_on)
