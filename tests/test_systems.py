@@ -122,8 +122,10 @@ def test_discrete_zpk_evaluated_on_unit_circle():
     k = 2.5
     f = np.array([0.0, 10.0, 333.0, 1500.0, 4000.0, 4999.0])
     ref = _zpk_eval(np.exp(1j * 2 * np.pi * f * dt), z, p, k)
-    for sys in (from_zpk(z, p, k, dt), as_statespace({"zeros": z, "poles": p, "gain": k,
-                                                       "dt": dt})):
+    for sys in (
+        from_zpk(z, p, k, dt),
+        as_statespace({"zeros": z, "poles": p, "gain": k, "dt": dt}),
+    ):
         assert sys.dt == dt and is_discrete(sys)
         assert _rel_err(freqresp(sys, f), ref) < 1e-12
         assert _sorted_pole_err(np.linalg.eigvals(sys.A), p) < 1e-9
@@ -160,14 +162,22 @@ def test_as_statespace_accepts_python_control_objects():
     outd = as_statespace(tfd)
     assert outd.dt == 0.01
     zz = np.exp(2j * np.pi * f * 0.01)
-    np.testing.assert_allclose(freqresp(outd, f), (zz - 0.5) / (zz**2 - 1.2 * zz + 0.5),
-                               rtol=1e-13)
+    np.testing.assert_allclose(freqresp(outd, f), (zz - 0.5) / (zz**2 - 1.2 * zz + 0.5), rtol=1e-13)
 
 
 @pytest.mark.parametrize(
     "bad",
-    [3.0, "abc", None, np.array([1.0, 2.0]), (1.0,), ([1.0], [1.0, 1.0], 1.0, 0.0), {"foo": 1},
-     {"num": [1.0]}, {"zeros": [], "poles": [-1.0]}],
+    [
+        3.0,
+        "abc",
+        None,
+        np.array([1.0, 2.0]),
+        (1.0,),
+        ([1.0], [1.0, 1.0], 1.0, 0.0),
+        {"foo": 1},
+        {"num": [1.0]},
+        {"zeros": [], "poles": [-1.0]},
+    ],
 )
 def test_as_statespace_rejects_other_things(bad):
     with pytest.raises(ConfigError) as exc:
@@ -215,8 +225,12 @@ def test_zoh_matches_python_control_sample_system():
     ref = control.sample_system(cont, dt, method="zoh")
     assert ours.dt == dt
     for name in ("A", "B", "C", "D"):
-        np.testing.assert_allclose(getattr(ours, name), getattr(ref, name), rtol=1e-12,
-                                   atol=1e-12 * np.abs(getattr(ref, name)).max())
+        np.testing.assert_allclose(
+            getattr(ours, name),
+            getattr(ref, name),
+            rtol=1e-12,
+            atol=1e-12 * np.abs(getattr(ref, name)).max(),
+        )
     f = np.array([0.0, 20.0, 700.0, 4999.0])
     ref_h = np.array([complex(ref(x)) for x in np.exp(2j * np.pi * f * dt)])
     assert _rel_err(freqresp(ours, f), ref_h) < 1e-12
@@ -263,18 +277,50 @@ def test_freqresp_siso_shape_and_reference():
     assert freqresp(tf, 3.0).shape == (1,)
 
 
+def _mimo_from_entries(entries):
+    """MIMO StateSpace whose (i, j) entry is the SISO TransferFunction entries[i][j].
+
+    Built by hand (block-diagonal SISO realizations, input fan-out, output sum) because
+    python-control cannot convert a MIMO TransferFunction without slycot.
+    """
+    ny, nu = len(entries), len(entries[0])
+    blocks = [control.ss(g) for row in entries for g in row]
+    n = sum(b.nstates for b in blocks)
+    a = np.zeros((n, n))
+    b = np.zeros((n, nu))
+    c = np.zeros((ny, n))
+    d = np.zeros((ny, nu))
+    i0 = 0
+    for idx, blk in enumerate(blocks):
+        i, j = divmod(idx, nu)
+        m = blk.nstates
+        a[i0 : i0 + m, i0 : i0 + m] = blk.A
+        b[i0 : i0 + m, j] = blk.B[:, 0]
+        c[i, i0 : i0 + m] = blk.C[0, :]
+        d[i, j] = blk.D[0, 0]
+        i0 += m
+    return control.ss(a, b, c, d)
+
+
 def test_freqresp_mimo_continuous_matches_entries():
-    s_ = control.tf("s")
-    entries = [[1 / (s_ + 1), 2 / (s_ + 2)], [s_ / (s_**2 + s_ + 1), 0.5 + 0 * s_],
-               [(s_ - 3) / (s_ + 4), 1 / (s_**2 + 0.2 * s_ + 9)]]
-    tf = control.combine_tf(entries)
+    entries = [
+        [control.tf([1.0], [1.0, 1.0]), control.tf([2.0], [1.0, 2.0])],
+        [control.tf([1.0, 0.0], [1.0, 1.0, 1.0]), control.tf([0.5], [1.0])],
+        [control.tf([1.0, -3.0], [1.0, 4.0]), control.tf([1.0], [1.0, 0.2, 9.0])],
+    ]
+    sys = _mimo_from_entries(entries)
     f = np.array([0.01, 0.16, 0.5, 2.0])
-    h = freqresp(tf, f)
+    h = freqresp(sys, f)
     assert h.shape == (3, 2, 4)
     s = 2j * np.pi * f
-    direct = [[1 / (s + 1), 2 / (s + 2)], [s / (s**2 + s + 1), 0.5 + 0 * s],
-              [(s - 3) / (s + 4), 1 / (s**2 + 0.2 * s + 9)]]
+    direct = [
+        [1 / (s + 1), 2 / (s + 2)],
+        [s / (s**2 + s + 1), 0.5 + 0 * s],
+        [(s - 3) / (s + 4), 1 / (s**2 + 0.2 * s + 9)],
+    ]
     np.testing.assert_allclose(h, np.array(direct), rtol=1e-12)
+    ref = control.frequency_response(sys, 2 * np.pi * f).complex
+    np.testing.assert_allclose(h, ref, rtol=1e-12)
 
 
 def test_freqresp_mimo_discrete_matches_python_control():
@@ -282,8 +328,13 @@ def test_freqresp_mimo_discrete_matches_python_control():
     n, ny, nu, dt = 5, 2, 3, 1e-3
     a = rng.standard_normal((n, n))
     a *= 0.9 / max(abs(np.linalg.eigvals(a)))
-    sys = control.ss(a, rng.standard_normal((n, nu)), rng.standard_normal((ny, n)),
-                     rng.standard_normal((ny, nu)), dt)
+    sys = control.ss(
+        a,
+        rng.standard_normal((n, nu)),
+        rng.standard_normal((ny, n)),
+        rng.standard_normal((ny, nu)),
+        dt,
+    )
     f = np.array([0.0, 17.0, 120.0, 499.0])
     h = freqresp(sys, f)
     assert h.shape == (ny, nu, len(f))
@@ -368,8 +419,11 @@ def test_balance_preserves_response_and_fixes_scaling():
     ref = freqresp(control.ss(a0, b0, c0, [[0.3]]), f)
     assert _rel_err(freqresp(bal, f), ref) < 1e-12
     assert _rel_err(freqresp(bal, f), freqresp(bad, f)) < 1e-12
-    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(bal.A)),
-                               np.sort_complex(np.linalg.eigvals(a0)), rtol=1e-10)
+    np.testing.assert_allclose(
+        np.sort_complex(np.linalg.eigvals(bal.A)),
+        np.sort_complex(np.linalg.eigvals(a0)),
+        rtol=1e-10,
+    )
 
     def spread(m):
         """Largest ratio of off-diagonal row to column norm (1 for a balanced matrix)."""
@@ -384,8 +438,25 @@ def test_balance_preserves_response_and_fixes_scaling():
 
 
 def test_balance_keeps_dt_and_empty():
-    d = balance(control.ss([[0.5, 1e6], [1e-6, 0.2]], [[1.0], [0.0]], [[0.0, 1.0]], [[0.0]],
-                           1e-3))
+    d = balance(control.ss([[0.5, 1e6], [1e-6, 0.2]], [[1.0], [0.0]], [[0.0, 1.0]], [[0.0]], 1e-3))
     assert d.dt == 1e-3
     g = control.ss([], [], [], [[2.0]])
     assert balance(g) is g
+
+
+def test_non_finite_polynomial_coefficients_name_the_field():
+    with pytest.raises(ConfigError, match=r"^num = "):
+        from_num_den([1.0, np.nan], [1.0, 1.0])
+    with pytest.raises(ConfigError, match=r"^den = "):
+        as_statespace(([1.0], [1.0, np.inf]))
+
+
+def test_mimo_transfer_function_without_slycot():
+    tf = control.tf([[[1.0], [2.0]]], [[[1.0, 1.0], [1.0, 2.0]]])
+    ss = as_statespace(tf)
+    f = np.array([0.0, 0.3, 2.0])
+    s_ = 2j * np.pi * f
+    h = freqresp(ss, f)
+    assert h.shape == (1, 2, 3)
+    assert np.allclose(h[0, 0], 1.0 / (s_ + 1.0), rtol=1e-12)
+    assert np.allclose(h[0, 1], 2.0 / (s_ + 2.0), rtol=1e-12)

@@ -155,8 +155,13 @@ def from_num_den(num, den, dt: float = 0.0) -> control.StateSpace:
     -------
     control.StateSpace
     """
-    num = np.trim_zeros(np.atleast_1d(np.asarray(num, dtype=float)), "f")
-    den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)), "f")
+    num = np.atleast_1d(np.asarray(num, dtype=float))
+    den = np.atleast_1d(np.asarray(den, dtype=float))
+    for name, poly in (("num", num), ("den", den)):
+        if not np.all(np.isfinite(poly)):
+            raise ConfigError(name, poly.tolist(), "finite polynomial coefficients")
+    num = np.trim_zeros(num, "f")
+    den = np.trim_zeros(den, "f")
     if den.size == 0:
         raise ConfigError("den", den.tolist(), "a non-zero polynomial")
     if num.size == 0:
@@ -164,6 +169,33 @@ def from_num_den(num, den, dt: float = 0.0) -> control.StateSpace:
                           np.zeros((1, len(den) - 1)), [[0.0]], _check_dt(dt))
     gain = num[0] / den[0]
     return from_zpk(np.roots(num), np.roots(den), gain, dt)
+
+
+def _mimo_tf(sys: control.TransferFunction) -> control.StateSpace:
+    """MIMO transfer function -> state space, one realized block per entry (no slycot).
+
+    The result is not minimal (each entry keeps its own states) but exact.
+    """
+    dt = sys.dt if sys.dt else 0.0
+    ny, nu = sys.noutputs, sys.ninputs
+    parts = [[from_num_den(sys.num[i][j], sys.den[i][j], dt) for j in range(nu)]
+             for i in range(ny)]
+    n = sum(p.nstates for row in parts for p in row)
+    a = np.zeros((n, n))
+    b = np.zeros((n, nu))
+    c = np.zeros((ny, n))
+    d = np.zeros((ny, nu))
+    k = 0
+    for i in range(ny):
+        for j in range(nu):
+            p = parts[i][j]
+            m = p.nstates
+            a[k:k + m, k:k + m] = p.A
+            b[k:k + m, j:j + 1] = p.B
+            c[i:i + 1, k:k + m] = p.C
+            d[i, j] = p.D[0, 0]
+            k += m
+    return control.ss(a, b, c, d, dt)
 
 
 def as_statespace(sys, dt: float | None = None, field: str = "system") -> control.StateSpace:
@@ -196,7 +228,7 @@ def as_statespace(sys, dt: float | None = None, field: str = "system") -> contro
             num = np.asarray(sys.num[0][0], dtype=float)
             den = np.asarray(sys.den[0][0], dtype=float)
             return from_num_den(num, den, sys.dt if sys.dt else 0.0)
-        return control.ss(sys)
+        return _mimo_tf(sys)
     if isinstance(sys, dict):
         d = sys.get("dt", 0.0 if dt is None else dt)
         if {"num", "den"} <= sys.keys():
@@ -245,7 +277,6 @@ def zoh(sys, dt: float) -> control.StateSpace:
     ss = as_statespace(sys)
     if is_discrete(ss):
         raise ConfigError("system.dt", ss.dt, "a continuous-time system (dt = 0)")
-    n, m = ss.B.shape
     phi, gam = zoh_matrices(np.asarray(ss.A, float), np.asarray(ss.B, float), dt)
     return control.ss(phi, gam, ss.C, ss.D, dt)
 
