@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
+from amblab.analysis.loop import loop_gain, loop_margins
 from amblab.errors import ConfigError, UnstableDesignError
 from amblab.plants import AXES, mbc500_axis
 from amblab.stabilizers import (
@@ -15,7 +16,6 @@ from amblab.stabilizers import (
     closed_loop_spectral_radius,
     design_lqgi,
     design_mbc500_lqgi,
-    sampled_loop_margins,
 )
 from amblab.systems import freqresp, zoh
 
@@ -41,17 +41,17 @@ def test_all_axes_stable_iso_zone_a(designs, est):
         cl = control.feedback(control.series(d.controller, d.plant_d), 1, sign=-1)
         assert np.max(np.abs(cl.poles())) < 1.0
         assert d.spectral_radius == pytest.approx(np.max(np.abs(cl.poles())), rel=1e-9)
-        assert m.peak_s < 3.0  # ISO 14839-3 zone A
+        assert m.peak_sensitivity < 3.0  # ISO 14839-3 zone A
         assert 0.2 < m.gm_lower < 0.8 < 1.5 < m.gm_upper
-        assert 20.0 < m.pm_deg < 70.0
-        assert 0 < m.f_peak_s_hz <= 0.5 / DT
+        assert 20.0 < m.phase_margin_deg < 70.0
+        assert 0 < m.peak_sensitivity_freq_hz <= 0.5 / DT
     # X axes are easy, the Y axes (NMP zero near the unstable pole) are the binding ones
-    worst = max(ds, key=lambda d: d.margins.peak_s)
+    worst = max(ds, key=lambda d: d.margins.peak_sensitivity)
     assert worst.name == "YT"
     # and no stabilizing controller beats |S|max >= (z + p)/(z - p) (real RHP zero z, pole p)
     by_name = {d.name: d for d in ds}
     for name, z, p in (("YT", 1720.0, 396.2), ("YR", 2639.0, 447.8)):
-        assert by_name[name].margins.peak_s >= (z + p) / (z - p)
+        assert by_name[name].margins.peak_sensitivity >= (z + p) / (z - p)
 
 
 @pytest.mark.filterwarnings("ignore::scipy.signal.BadCoefficients")  # python-control's tf
@@ -66,12 +66,12 @@ def test_margins_cross_check_python_control(designs):
                                                                 method="frd")
             gm = np.atleast_1d(gm)
             assert np.min(np.abs(gm - m.gm_lower)) < 1e-3 * m.gm_lower, (est, d.name)
-            if m.f_gm_upper_hz < 0.5 / DT:  # python-control stops short of Nyquist
+            if m.gm_upper_freq_hz < 0.5 / DT:  # python-control stops short of Nyquist
                 assert np.min(np.abs(gm - m.gm_upper)) < 1e-3 * m.gm_upper, (est, d.name)
             i = int(np.argmin(np.abs(pm)))
-            assert m.pm_deg == pytest.approx(np.atleast_1d(pm)[i], abs=0.05)
-            assert m.f_pm_hz == pytest.approx(np.atleast_1d(wgc)[i] / (2 * np.pi), rel=1e-3)
-            assert m.peak_s == pytest.approx(1.0 / np.min(sm), rel=1e-4)
+            assert m.phase_margin_deg == pytest.approx(np.atleast_1d(pm)[i], abs=0.05)
+            assert m.pm_freq_hz == pytest.approx(np.atleast_1d(wgc)[i] / (2 * np.pi), rel=1e-3)
+            assert m.peak_sensitivity == pytest.approx(1.0 / np.min(sm), rel=1e-4)
 
 
 def test_gain_margins_bracket_closed_loop_stability(designs):
@@ -87,16 +87,17 @@ def test_gain_margins_bracket_closed_loop_stability(designs):
 def test_margins_analytic_integrator_loop():
     # P = 1/s, ZOH at dt: dt/(z - 1); C = k. L(z) = k dt/(z - 1)
     dt, k = 1e-3, 100.0
-    m = sampled_loop_margins(control.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]]),
-                             control.ss([], [], [], [[k]], dt))
+    m = loop_margins(loop_gain(control.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]]),
+                               control.ss([], [], [], [[k]], dt)))
     assert m.gm_upper == pytest.approx(2.0 / (k * dt), rel=1e-9)  # L(-1) = -k dt/2
-    assert m.f_gm_upper_hz == pytest.approx(0.5 / dt)
+    assert m.gm_upper_freq_hz == pytest.approx(0.5 / dt)
     wdt = 2 * np.arcsin(k * dt / 2)  # |z - 1| = 2 sin(w dt / 2) = k dt
-    assert m.f_pm_hz == pytest.approx(wdt / (2 * np.pi * dt), rel=1e-8)
-    assert m.pm_deg == pytest.approx(90.0 - np.degrees(wdt) / 2, rel=1e-8)  # angle -(pi+w dt)/2
+    assert m.pm_freq_hz == pytest.approx(wdt / (2 * np.pi * dt), rel=1e-8)
+    # angle L = -(pi + w dt) / 2 at the crossover
+    assert m.phase_margin_deg == pytest.approx(90.0 - np.degrees(wdt) / 2, rel=1e-8)
     assert m.gm_lower == 0.0  # stable plant: no lower limit
     # |S| = |z - 1|/|z - 1 + k dt| is largest at Nyquist: 2/(2 - k dt)
-    assert m.peak_s == pytest.approx(2.0 / (2.0 - k * dt), rel=1e-6)
+    assert m.peak_sensitivity == pytest.approx(2.0 / (2.0 - k * dt), rel=1e-6)
 
 
 @pytest.mark.parametrize("est", ["current", "predictor"])
@@ -133,7 +134,7 @@ def test_current_vs_predictor_structure(designs):
         assert abs(freqresp(pre.controller, [1e-3])[0]) > 1e2 * abs(
             freqresp(pre.controller, [10.0])[0])
         # the predictor costs phase: margins no better than the current estimator's
-        assert pre.margins.peak_s >= cur.margins.peak_s - 1e-9
+        assert pre.margins.peak_sensitivity >= cur.margins.peak_sensitivity - 1e-9
 
 
 def test_integral_action_rejects_constant_input_disturbance(designs):

@@ -113,4 +113,4 @@ def test_results_summary_units_and_certificate():
     radii = res.meta["certificate"]["spectral_radius"]
     assert all(r < 1 for r in radii)
     rep = res.meta["stabilizer_report"]
-    assert all(rep[a]["peak_s"] < 3.0 for a in ("XT", "XR", "YT", "YR"))
+    assert all(rep[a]["peak_sensitivity"] < 3.0 for a in ("XT", "XR", "YT", "YR"))

@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 
 import numba as nb
-import numpy as np
 
 __all__ = [
     "OP_PLANT",
@@ -312,8 +311,3 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                 if not math.isfinite(state[i]):
                     return k
     return -1
-
-
-def empty_int(n: int = 0) -> np.ndarray:
-    """An int64 array (helper for program assembly)."""
-    return np.zeros(n, dtype=np.int64)

@@ -6,13 +6,11 @@ Every design returns a discrete ``control.StateSpace`` (or a dataclass holding o
 
 from .lqgi import (
     MBC500_LQGI_WEIGHTS,
-    LoopMargins,
     LQGIDesign,
     LQGIWeights,
     closed_loop_spectral_radius,
     design_lqgi,
     design_mbc500_lqgi,
-    sampled_loop_margins,
 )
 from .mimo import block_diagonal
 from .pid import design_pid
@@ -23,9 +21,7 @@ __all__ = [
     "design_mbc500_lqgi",
     "LQGIDesign",
     "LQGIWeights",
-    "LoopMargins",
     "MBC500_LQGI_WEIGHTS",
-    "sampled_loop_margins",
     "closed_loop_spectral_radius",
     "block_diagonal",
 ]

@@ -10,12 +10,11 @@ Decoupled plants get one SISO design per axis (axis ``i``: output ``i``, control
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import control
 import numpy as np
 
-from ..analysis.iso import iso_zone
 from ..errors import ConfigError, ScenarioError
 from ..plants.base import Plant
 from ..sim.program import block_components
@@ -40,8 +39,7 @@ class AxisDesigns:
         for ax, d in zip(self.axes, self.designs, strict=True):
             m = getattr(d, "margins", None)
             if m is not None:
-                out[ax] = {**m.as_dict(), "spectral_radius": float(d.spectral_radius),
-                           "iso_zone": iso_zone(m.peak_s)}
+                out[ax] = {**asdict(m), "spectral_radius": float(d.spectral_radius)}
         return out
 
 

@@ -26,8 +26,8 @@ With the current estimator it has a direct feedthrough ``D = K M`` (``u[k]`` use
 which assumes the computation time is negligible against ``dt``); the predictor form has
 ``D = 0`` (one full sample for the computation) and an extra sample of delay in the loop.
 
-Margins are computed on the sampled loop ``L(z) = ZOH(P)(z) C(z)`` on a dense frequency grid
-refined by root finding; the closed loop is certified by the spectral radius of its one-step
+Margins are those of :func:`amblab.analysis.loop.loop_margins` on the sampled loop
+``L(z) = ZOH(P)(z) C(z)``; the closed loop is certified by the spectral radius of its one-step
 matrix.
 """
 
@@ -38,18 +38,16 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 import scipy.linalg as sla
-from scipy.optimize import brentq, minimize_scalar
 
+from ..analysis.loop import LoopMargins, loop_margins
 from ..errors import ConfigError, UnstableDesignError
 from ..systems import as_statespace, is_discrete, zoh
 
 __all__ = [
     "LQGIWeights",
-    "LoopMargins",
     "LQGIDesign",
     "design_lqgi",
     "design_mbc500_lqgi",
-    "sampled_loop_margins",
     "closed_loop_spectral_radius",
     "MBC500_LQGI_WEIGHTS",
 ]
@@ -78,51 +76,6 @@ class LQGIWeights:
     r_u: float
     w_process: float
     v_meas: float
-
-
-@dataclass(frozen=True)
-class LoopMargins:
-    """Stability margins of a sampled SISO loop ``L(z)`` (negative feedback).
-
-    Attributes
-    ----------
-    gm_lower : float
-        Lower gain margin [-] (< 1): the loop gain may be reduced by this factor before
-        instability (an open-loop unstable plant needs a minimum gain). 0 if none.
-    gm_upper : float
-        Upper gain margin [-] (> 1): factor by which the loop gain may be increased.
-        ``inf`` if none.
-    pm_deg : float
-        Phase margin [deg]: ``180 + angle L`` at the gain crossover where it is smallest
-        in magnitude. ``inf`` if ``|L|`` never crosses 1.
-    peak_s : float
-        ``max |S|``, ``S = 1/(1 + L)`` [-] (``1/peak_s`` is the distance of ``L`` to -1).
-    f_gm_lower_hz, f_gm_upper_hz, f_pm_hz, f_peak_s_hz : float
-        Frequencies [Hz] where these occur (``nan`` if the margin does not exist).
-    """
-
-    gm_lower: float
-    gm_upper: float
-    pm_deg: float
-    peak_s: float
-    f_gm_lower_hz: float
-    f_gm_upper_hz: float
-    f_pm_hz: float
-    f_peak_s_hz: float
-
-    @property
-    def gm_lower_db(self) -> float:
-        """Lower gain margin [dB] (negative)."""
-        return float(20 * np.log10(self.gm_lower)) if self.gm_lower > 0 else -np.inf
-
-    @property
-    def gm_upper_db(self) -> float:
-        """Upper gain margin [dB] (positive)."""
-        return float(20 * np.log10(self.gm_upper))
-
-    def as_dict(self) -> dict[str, float]:
-        """Plain dictionary of the margins (for summaries)."""
-        return {k: float(getattr(self, k)) for k in self.__dataclass_fields__}
 
 
 @dataclass
@@ -189,32 +142,6 @@ def _siso_ss(plant, field_name: str) -> control.StateSpace:
     return ss
 
 
-def _batched_freqresp(ss: control.StateSpace, pts: np.ndarray) -> np.ndarray:
-    """SISO ``C (p I - A)^-1 B + D`` at many points ``p`` (vectorized solves)."""
-    a = np.asarray(ss.A, float)
-    b = np.asarray(ss.B, float)[:, 0]
-    c = np.asarray(ss.C, float)[0, :]
-    d = float(np.asarray(ss.D, float)[0, 0])
-    n = a.shape[0]
-    if n == 0:
-        return np.full(pts.shape, d, dtype=complex)
-    mats = pts[:, None, None] * np.eye(n)[None] - a[None]
-    x = np.linalg.solve(mats, np.broadcast_to(b.astype(complex), (len(pts), n))[..., None])
-    return x[..., 0] @ c + d
-
-
-def _siso_zeros(ss: control.StateSpace) -> np.ndarray:
-    """Finite transmission zeros of a SISO system (Rosenbrock pencil eigenvalues)."""
-    a, b, c, d = (np.asarray(m, float) for m in (ss.A, ss.B, ss.C, ss.D))
-    n = a.shape[0]
-    if n == 0:
-        return np.zeros(0, complex)
-    big = np.block([[a, b], [c, d]])
-    e = sla.block_diag(np.eye(n), np.zeros((1, 1)))
-    z = sla.eigvals(big, e)
-    return z[np.isfinite(z)]
-
-
 def closed_loop_spectral_radius(plant_d: control.StateSpace,
                                 controller: control.StateSpace) -> tuple[float, np.ndarray]:
     """Spectral radius of the sampled negative-feedback loop of two discrete SISO systems.
@@ -258,103 +185,6 @@ def closed_loop_spectral_radius(plant_d: control.StateSpace,
     a_cl[np_:] += bc @ e_x
     poles = np.linalg.eigvals(a_cl)
     return float(np.max(np.abs(poles), initial=0.0)), poles
-
-
-def sampled_loop_margins(plant, controller: control.StateSpace, n_grid: int = 20000,
-                         f_min_hz: float | None = None) -> LoopMargins:
-    """Gain, phase margins and peak ``|S|`` of the sampled loop ``L(z) = ZOH(P)(z) C(z)``.
-
-    Parameters
-    ----------
-    plant : control.StateSpace or system accepted by :func:`amblab.systems.as_statespace`
-        SISO plant, continuous (discretized here with ZOH at the controller's ``dt``) or
-        already discrete with the controller's ``dt``.
-    controller : control.StateSpace
-        Discrete SISO controller from ``e`` to ``u``.
-    n_grid : int
-        Number of log-spaced grid frequencies between ``f_min_hz`` and the Nyquist
-        frequency; crossings found on the grid are refined by ``brentq``.
-    f_min_hz : float, optional
-        Lowest frequency [Hz]; default ``min(1e-5 / dt, f_slow / 100)`` with ``f_slow`` the
-        slowest non-integrating pole or zero of the loop (``|ln z| / (2 pi dt)``).
-
-    Returns
-    -------
-    LoopMargins
-
-    Examples
-    --------
-    >>> p = control.ss([[0.0]], [[1.0]], [[1.0]], [[0.0]])    # integrator 1/s
-    >>> c = control.ss([], [], [], [[100.0]], 1e-3)           # P = 100: |L| = 1 near 16 Hz
-    >>> m = sampled_loop_margins(p, c)
-    >>> bool(80 < m.pm_deg < 90), round(m.gm_upper, 1)       # upper limit: loop pole at -1
-    (True, 20.0)
-    """
-    if not is_discrete(controller):
-        raise ConfigError("controller.dt", controller.dt, "a discrete controller (dt > 0)")
-    dt = float(controller.dt)
-    p = _siso_ss(plant, "plant")
-    pd = zoh(p, dt) if not is_discrete(p) else p
-    if pd.dt != dt:
-        raise ConfigError("plant.dt", pd.dt, f"0 (continuous) or the controller's dt = {dt}")
-    c = _siso_ss(controller, "controller")
-    f_nyq = 0.5 / dt
-    if f_min_hz is None:
-        # a decade-and-more below the slowest non-integrating pole or zero of the loop
-        roots = np.concatenate([np.linalg.eigvals(np.asarray(m.A, float)) for m in (pd, c)]
-                               + [_siso_zeros(pd), _siso_zeros(c)])
-        rates = np.abs(np.log(roots[np.abs(roots) > 0].astype(complex))) / (2 * np.pi * dt)
-        rates = rates[rates > 1e-9 / dt]
-        f_lo = min(1e-5 / dt, 1e-2 * float(rates.min(initial=np.inf)))
-    else:
-        f_lo = _positive("f_min_hz", f_min_hz)
-    f = np.concatenate([np.geomspace(f_lo, f_nyq, n_grid)[:-1], [f_nyq]])
-
-    def loop(fr):
-        z = np.exp(2j * np.pi * np.atleast_1d(fr) * dt)
-        return _batched_freqresp(pd, z) * _batched_freqresp(c, z)
-
-    lf = loop(f)
-    im, mag = lf.imag, np.abs(lf)
-
-    # phase crossovers: Im L = 0 with Re L < 0 (negative real axis), incl. Nyquist
-    crossings: list[tuple[float, float]] = []  # (f [Hz], -Re L)
-    for i in np.nonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0)[0]:
-        fc = brentq(lambda x: loop(x)[0].imag, f[i], f[i + 1], xtol=1e-12 * f[i + 1])
-        lc = loop(fc)[0]
-        # (a sign change through a pole on the unit circle is not a crossing)
-        if lc.real < 0 and abs(lc.imag) <= 1e-6 * abs(lc):
-            crossings.append((fc, -lc.real))
-    if lf[-1].real < 0 and abs(lf[-1].imag) <= 1e-9 * mag[-1]:
-        crossings.append((f_nyq, -lf[-1].real))
-    lower = [(1.0 / a, fc) for fc, a in crossings if a > 1.0]
-    upper = [(1.0 / a, fc) for fc, a in crossings if a < 1.0]
-    gm_lo, f_lo_gm = max(lower) if lower else (0.0, np.nan)
-    gm_up, f_up_gm = min(upper) if upper else (np.inf, np.nan)
-
-    # gain crossovers: |L| = 1
-    pm, f_pm = np.inf, np.nan
-    lm = np.log(np.maximum(mag, np.finfo(float).tiny))
-    for i in np.nonzero(np.sign(lm[:-1]) * np.sign(lm[1:]) < 0)[0]:
-        fc = brentq(lambda x: np.log(abs(loop(x)[0])), f[i], f[i + 1],
-                    xtol=1e-12 * f[i + 1])
-        ph = np.degrees(np.angle(loop(fc)[0]))
-        pm_i = (ph + 360.0) % 360.0 - 180.0   # 180 + angle L, wrapped to [-180, 180)
-        if abs(pm_i) < abs(pm):
-            pm, f_pm = pm_i, fc
-
-    # peak |S|
-    s_mag = 1.0 / np.maximum(np.abs(1.0 + lf), np.finfo(float).tiny)
-    i = int(np.argmax(s_mag))
-    lo, hi = f[max(i - 1, 0)], f[min(i + 1, len(f) - 1)]
-    if hi > lo:
-        res = minimize_scalar(lambda x: -1.0 / abs(1.0 + loop(x)[0]), bounds=(lo, hi),
-                              method="bounded", options={"xatol": 1e-10 * hi})
-        f_s, peak = (res.x, -res.fun) if -res.fun > s_mag[i] else (f[i], s_mag[i])
-    else:
-        f_s, peak = f[i], s_mag[i]
-    return LoopMargins(float(gm_lo), float(gm_up), float(pm), float(peak),
-                       float(f_lo_gm), float(f_up_gm), float(f_pm), float(f_s))
 
 
 def design_lqgi(
@@ -411,7 +241,7 @@ def design_lqgi(
     --------
     >>> from amblab.plants import mbc500_axis
     >>> d = design_lqgi(mbc500_axis("XT"), 1e-4, **MBC500_LQGI_WEIGHTS)
-    >>> bool(d.spectral_radius < 1.0), bool(d.margins.peak_s < 3.0)
+    >>> bool(d.spectral_radius < 1.0), bool(d.margins.peak_sensitivity < 3.0)
     (True, True)
     """
     dt = _positive("dt", dt)
@@ -488,7 +318,7 @@ def design_lqgi(
         raise UnstableDesignError(
             f"{name}: sampled closed loop {what} with the LQGi ({estimator} estimator, "
             f"dt = {dt} s) is unstable: spectral radius {rho:.6g} >= 1")
-    margins = sampled_loop_margins(pd_check, ctrl)
+    margins = loop_margins(control.series(ctrl, pd_check))  # L(z) = ZOH(P) C
     return LQGIDesign(ctrl, margins, pd, k_x, k_i, l_pred, m_filt, estimator, rho, dt, w,
                       name, poles)
 
@@ -538,7 +368,7 @@ def design_mbc500_lqgi(dt: float = 1e-4, estimator: str | None = None,
     >>> designs = design_mbc500_lqgi()
     >>> [d.name for d in designs]
     ['XT', 'XR', 'YT', 'YR']
-    >>> all(d.margins.peak_s < 3.0 for d in designs)
+    >>> all(d.margins.peak_sensitivity < 3.0 for d in designs)
     True
     """
     from ..plants.mbc500 import AXES, mbc500_axis
