@@ -31,6 +31,7 @@ __all__ = [
     "OP_TVSOS",
     "OP_ANGLE_LTI",
     "OP_MODULATE",
+    "OP_GNF",
     "SIG_T",
     "SIG_SPEED",
     "SIG_THETA",
@@ -48,6 +49,7 @@ OP_GATE = 4  # y = u for t_on <= t < t_off, else 0
 OP_TVSOS = 5  # cascade of biquads whose coefficients follow the measured speed
 OP_ANGLE_LTI = 6  # discrete state space advanced on rotor-angle events, output held
 OP_MODULATE = 7  # y = u cos(order * theta_meas + phase): coefficients driven by the angle
+OP_GNF = 11  # closed-loop generalized notch filter at order * measured speed (Xu 2017 Eq. 8-11)
 
 SIG_T = 0
 SIG_SPEED = 1
@@ -194,6 +196,10 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                     state[s0 + 2 * sct + 1] = bb2 * x - aa2 * y
                     x = y
                 sig[out_idx[o0]] = x
+            elif op == OP_GNF:
+                # synchronous estimate y_f = Re(c) per channel, from the state alone
+                for i in range(no):
+                    sig[out_idx[o0 + i]] = state[s0 + 2 * i]
             elif op == OP_MODULATE:
                 cth = math.cos(par[p0] * sig[SIG_THETA_MEAS] + par[p0 + 1])
                 for i in range(no):
@@ -304,6 +310,20 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                     scratch[m + i] = acc
                 for i in range(n):
                     state[s0 + i] = scratch[m + i]
+            elif op == OP_GNF:
+                # Xu, Chen & Liu (2017) Eq. 8-9 sampled: y_k = xi dt sum_{j<k} x_j cos(w (k-j)),
+                # x = z - y_f, kept as c = y + j y~ rotating by w = 2 pi order speed_meas dt:
+                # c <- exp(j w) (c + xi dt x)
+                xdt = par[p0] * dt
+                w = TWO_PI * par[p0 + 1] * sig[SIG_SPEED_MEAS] * dt
+                cw = math.cos(w)
+                sw = math.sin(w)
+                for i in range(m):
+                    cr = state[s0 + 2 * i]
+                    ci = state[s0 + 2 * i + 1]
+                    cr = cr + xdt * (scratch[i] - cr)
+                    state[s0 + 2 * i] = cw * cr - sw * ci
+                    state[s0 + 2 * i + 1] = sw * cr + cw * ci
         for j in range(nrec):
             rec[k, j] = sig[rec_idx[j]]
         if check_every > 0 and (k % check_every == 0 or k == k1 - 1):

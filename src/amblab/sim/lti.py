@@ -18,7 +18,23 @@ import numpy as np
 from ..errors import ConfigError
 from .program import SPECIAL_SIGNALS, Program, _parse_ref
 
-__all__ = ["assemble_lti", "lti_response"]
+__all__ = ["assemble_lti", "lti_response", "gnf_statespace"]
+
+
+def gnf_statespace(xi_rad_s: float, order: float, speed_hz: float, dt: float,
+                   width: int = 1) -> control.StateSpace:
+    """The GNF block (``LoopBuilder.gnf``) frozen at a speed: ``z_f -> y_f`` per channel.
+
+    ``c+ = R (c + xi dt (z - c_1) e_1)``, ``y = c_1``, with ``R`` the rotation by
+    ``w = 2 pi order speed_hz dt`` (Xu, Chen & Liu (2017) Eq. 8-11, sampled).
+    """
+    w = 2 * math.pi * order * speed_hz * dt
+    r = np.array([[math.cos(w), -math.sin(w)], [math.sin(w), math.cos(w)]])
+    g = xi_rad_s * dt
+    a = r @ np.array([[1.0 - g, 0.0], [0.0, 1.0]])
+    b = r @ np.array([[g], [0.0]])
+    one = control.ss(a, b, [[1.0, 0.0]], [[0.0]], dt)
+    return control.append(*([one] * width)) if width > 1 else one
 
 
 def _names(prog: Program, ref: str) -> list[str]:
@@ -78,6 +94,8 @@ def _block_sys(prog: Program, spec, speed_hz: float, t_s: float) -> control.Stat
         w = prog.width(spec.output)
         one = control.ss(sys)
         return control.append(*([one] * w)) if w > 1 else one
+    if spec.kind == "gnf":
+        return gnf_statespace(d["xi"], d["order"], speed_hz, dt, prog.width(spec.output))
     raise ConfigError(f"block {spec.name}.kind", spec.kind,
                       "a block that is LTI at constant speed (not angle-triggered)")
 

@@ -46,8 +46,8 @@ class BlockSpec:
     Attributes
     ----------
     kind : str
-        ``plant``, ``lti``, ``sum``, ``gain``, ``gate``, ``tvsos``, ``modulate`` or
-        ``angle_lti``.
+        ``plant``, ``lti``, ``sum``, ``gain``, ``gate``, ``tvsos``, ``modulate``,
+        ``angle_lti`` or ``gnf``.
     name : str
         Block name (unique).
     inputs : list of str
@@ -350,6 +350,36 @@ class LoopBuilder:
         self._add(BlockSpec("modulate", f"mod:{y}", [u], y,
                             {"order": float(order), "phase": float(phase_rad)}))
 
+    def gnf(self, name: str, u: str, y: str, xi_rad_s: float, order: float = 1.0) -> None:
+        """Closed-loop generalized notch filter per channel, following the measured speed.
+
+        Xu, Chen & Liu (2017) Eq. 8-11: internal feedback ``x_f = z_f - y_f``,
+        ``y_f = N_nf x_f`` with ``N_nf(s) = xi s / (s^2 + Omega^2)`` at
+        ``Omega = 2 pi order speed_meas``, sampled as ``y_k = xi dt sum_{j<k} x_j
+        cos(Omega dt (k - j))`` (demodulation by ``sin``/``cos``, forward-Euler integration
+        and remodulation, Eq. 8, written as one rotating state per channel). The output
+        ``y`` is the synchronous estimate ``y_f`` (no direct feedthrough); ``z_f - y_f`` is
+        the notched signal ``G_nf z_f``. At constant speed the block is LTI:
+        ``N(z) = xi dt (z cos w - 1) / (z^2 - 2 z cos w + 1)``, ``w = Omega dt``.
+
+        Parameters
+        ----------
+        name : str
+        u, y : str
+            Input ``z_f`` and output ``y_f`` signals (same width).
+        xi_rad_s : float
+            Notch bandwidth ``xi_m`` [rad/s], ``0 < xi dt < 1``.
+        order : float
+            Harmonic order of the notch (1 = synchronous).
+        """
+        xi, order = float(xi_rad_s), float(order)
+        if not (math.isfinite(xi) and 0 < xi * self.dt < 1):
+            raise ConfigError(f"gnf {name}.xi_rad_s", xi_rad_s,
+                              f"a bandwidth in (0, {1 / self.dt:.6g}) rad/s (0 < xi dt < 1)")
+        if not (math.isfinite(order) and order > 0):
+            raise ConfigError(f"gnf {name}.order", order, "a harmonic order > 0")
+        self._add(BlockSpec("gnf", name, [u], y, {"xi": xi, "order": order}))
+
     def angle_lti(self, name: str, sys, u: str | Sequence[str], y: str, events_per_rev: int,
                   min_speed_hz: float = 0.0) -> None:
         """Discrete LTI block advanced on rotor-angle events, output held between events.
@@ -522,6 +552,10 @@ def _lower(s: BlockSpec, in_idx: np.ndarray, out_idx: np.ndarray, dt: float):
     elif s.kind == "modulate":
         yield (K.OP_MODULATE, 1, in_idx, out_idx, np.array([d["order"], d["phase"]], f64),
                np.zeros(1, np.int64), np.zeros(0))
+    elif s.kind == "gnf":
+        nch = len(in_idx)
+        yield (K.OP_GNF, 0, in_idx, out_idx, np.array([d["xi"], d["order"]], f64),
+               np.array([2 * nch], np.int64), np.zeros(2 * nch))
     elif s.kind == "tvsos":
         secs = d["sections"]
         for ch in range(len(in_idx)):
