@@ -26,6 +26,8 @@ string/float attributes, no compound types, no pickles)::
     /analysis         group; attrs orders, window_names, window_start_s, window_end_s,
                       summary_signals (absent = all signals)
     /tables_json      scalar string dataset: extra tables as JSON text
+    /variants/<name>/ the same layout (without the root format attributes) for each run
+                      of a scenario's [[variant]] tables, side by side with this one
 
 HDF5 stores arrays row-major: MATLAB's ``h5read`` returns ``/signals/y`` as ``(width, n)``;
 transpose it (``y = h5read(f, '/signals/y').'``).
@@ -137,6 +139,10 @@ class Results:
         Signals to summarize and plot (default all).
     tables : dict, optional
         Extra JSON-like tables (e.g. per-case RMS) copied into the summary.
+    variants : dict of str to Results, optional
+        Runs side by side with this one (a scenario's ``[[variant]]`` tables), by name;
+        summarized under ``"variants"``, stored under ``/variants/<name>/`` in HDF5 and
+        compared in ``compare_*.png`` figures.
 
     Examples
     --------
@@ -161,6 +167,7 @@ class Results:
     orders: list[float] = field(default_factory=lambda: [1.0])
     summary_signals: list[str] | None = None
     tables: dict = field(default_factory=dict)
+    variants: dict[str, Results] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self._validate()
@@ -454,15 +461,16 @@ class Results:
             entry["signals"] = sigs
             windows.append(entry)
         meta = {"amblab_version": __version__, **dict(self.meta)}
-        return _jsonable(
-            {
-                "scenario": self.name,
-                "meta": meta,
-                "orders": list(self.orders),
-                "windows": windows,
-                "tables": dict(self.tables),
-            }
-        )
+        out = {
+            "scenario": self.name,
+            "meta": meta,
+            "orders": list(self.orders),
+            "windows": windows,
+            "tables": dict(self.tables),
+        }
+        if self.variants:
+            out["variants"] = {k: v.summary() for k, v in self.variants.items()}
+        return _jsonable(out)
 
     # -------------------------------------------------------------------------------- HDF5
     def to_hdf5(self, path: str | os.PathLike) -> Path:
@@ -543,6 +551,10 @@ class Results:
             data=json.dumps(_jsonable(dict(self.tables)), allow_nan=False),
             dtype=h5py.string_dtype(),
         )
+        if self.variants:
+            grp = f.create_group("variants", track_order=True)
+            for name, v in self.variants.items():
+                v._write_h5(grp.create_group(name, track_order=True))
 
     @classmethod
     def from_hdf5(cls, path: str | os.PathLike) -> Results:
@@ -580,36 +592,43 @@ class Results:
                     version,
                     f"<= {FORMAT_VERSION} (upgrade amblab to read this file)",
                 )
-            signals, channels, units = {}, {}, {}
-            for name, ds in f["signals"].items():
-                signals[name] = ds[()]
-                channels[name] = [str(s) for s in ds.attrs["channels"]]
-                units[name] = [str(s) for s in ds.attrs["units"]]
-            meta = json.loads(_attr_str(f["meta"].attrs["json"]))
-            ana = f["analysis"].attrs
-            windows = [
-                Window(str(n), float(a), float(b))
-                for n, a, b in zip(
-                    ana["window_names"], ana["window_start_s"], ana["window_end_s"], strict=True
-                )
-            ]
-            summary_signals = (
-                [str(s) for s in ana["summary_signals"]] if "summary_signals" in ana else None
+            return cls._read_h5(f)
+
+    @classmethod
+    def _read_h5(cls, f) -> Results:
+        signals, channels, units = {}, {}, {}
+        for name, ds in f["signals"].items():
+            signals[name] = ds[()]
+            channels[name] = [str(s) for s in ds.attrs["channels"]]
+            units[name] = [str(s) for s in ds.attrs["units"]]
+        meta = json.loads(_attr_str(f["meta"].attrs["json"]))
+        ana = f["analysis"].attrs
+        windows = [
+            Window(str(n), float(a), float(b))
+            for n, a, b in zip(
+                ana["window_names"], ana["window_start_s"], ana["window_end_s"], strict=True
             )
-            return cls(
-                time_s=f["time_s"][()],
-                signals=signals,
-                channels=channels,
-                units=units,
-                speed_hz=f["speed_hz"][()],
-                theta_rad=f["theta_rad"][()],
-                scenario_toml=f["scenario"].asstr()[()],
-                meta=meta,
-                windows=windows,
-                orders=[float(o) for o in ana["orders"]],
-                summary_signals=summary_signals,
-                tables=json.loads(f["tables_json"].asstr()[()]),
-            )
+        ]
+        summary_signals = (
+            [str(s) for s in ana["summary_signals"]] if "summary_signals" in ana else None
+        )
+        variants = {name: cls._read_h5(g) for name, g in f["variants"].items()} \
+            if "variants" in f else {}
+        return cls(
+            time_s=f["time_s"][()],
+            signals=signals,
+            channels=channels,
+            units=units,
+            speed_hz=f["speed_hz"][()],
+            theta_rad=f["theta_rad"][()],
+            scenario_toml=f["scenario"].asstr()[()],
+            meta=meta,
+            windows=windows,
+            orders=[float(o) for o in ana["orders"]],
+            summary_signals=summary_signals,
+            tables=json.loads(f["tables_json"].asstr()[()]),
+            variants=variants,
+        )
 
     # ------------------------------------------------------------------------------- plots
     def plot(self, outdir: str | os.PathLike, *, show: bool = False) -> list[Path]:
@@ -617,7 +636,8 @@ class Results:
 
         Figures: ``speed.png`` (rotor speed), and for every summarized signal
         ``time_<signal>.png`` (time traces) and ``spectrum_<signal>.png`` (amplitude spectra
-        per window with the harmonic orders marked).
+        per window with the harmonic orders marked); with variants also
+        ``compare_spectrum_<signal>.png`` and ``compare_rms_<signal>.png``.
 
         Parameters
         ----------
@@ -636,7 +656,15 @@ class Results:
         self.check_finite()
         outdir = Path(outdir)
         outdir.mkdir(parents=True, exist_ok=True)
-        return plots.plot_all(self, outdir, show=show)
+        paths = plots.plot_all(self, outdir, show=show)
+        if self.variants:
+            from .compare import plot_comparison
+
+            for v in self.variants.values():
+                v.check_finite()
+            paths += plot_comparison({self.meta.get("run", "base"): self, **self.variants},
+                                     outdir)
+        return paths
 
 
 # ------------------------------------------------------------------------------ write_results

@@ -4,17 +4,25 @@ The loop every scenario builds (signals in brackets, all vectors over the plant'
 
     [d_in] ----------------------------+
                                        v
-    [e_c] -> C1 -> [u] -> plant P([u, d_in]) -> [y_p] -(+ d_out)-> [y] -(+ d_sens)-> [ym]
-      ^                                                                              |
+    [e_c] -> C1 -> [u_c] -(+ control plug-ins)-> [u] -> plant P([u, d_in]) -> [y_p] ...
+      ^                                   ... [y_p] -(+ d_out)-> [y] -(+ d_sens)-> [ym]
+      |                                                                              |
       +---- [e] + sum of plug-in outputs [w_i] (each gated on at its on_s) <-- [e] = -ym
+
+(a plant with performance outputs, e.g. transmitted force, also writes them as ``[z]``)
 
 * ``d_out``: unbalance displacement runout (the rotor really moves: part of ``y``);
 * ``d_sens``: sensor-runout harmonics and sensor noise (seen by the sensor only);
 * ``d_in``: unbalance force and input (amplifier) noise, through the plant's disturbance
   inputs.
 
-The plug-in output is added to the error at the input of C1 (``u = C1(e + w)``, Kang & Tsao
-(2016) Fig. 5), so the system a plug-in sees is ``G = P C1 / (1 + P C1)``.
+A plug-in's output is added to the error at the input of C1 (``u = C1(e + w)``, Kang & Tsao
+(2016) Fig. 5: the system a plug-in sees is ``G = P C1 / (1 + P C1)``), or with
+``inject = "control"`` to the control after C1 (feed-forward).
+
+A scenario with ``[[variant]]`` tables runs the base scenario and each variant (every loop is
+built and certified before any is simulated); the variants' results hang off the base's
+:attr:`Results.variants` and ``tables["comparison"]`` sets them side by side.
 """
 
 from __future__ import annotations
@@ -28,10 +36,12 @@ import numpy as np
 
 from . import __version__
 from .analysis.metrics import convergence_time
+from .analysis.tables import TABLES, compute_tables
+from .compare import comparison_table
 from .errors import ScenarioError
 from .plants.base import Plant
 from .plants.presets import PLANT_PRESETS
-from .plugins import PLUGINS
+from .plugins import COMMON_PLUGIN_KEYS, INJECT_POINTS, PLUGINS, PluginContext
 from .results import Results, Window
 from .scenario import Scenario, load_scenario
 from .sim import LoopBuilder, Program, simulate
@@ -65,13 +75,16 @@ class Loop:
     stabilizer : object
         What the stabilizer design returned (e.g. a list of per-axis designs).
     controller : control.StateSpace
-        Discrete stabilizer ``C1`` from ``e_c`` to ``u``.
+        Discrete stabilizer ``C1`` from ``e_c`` to ``u`` (for a speed-scheduled stabilizer,
+        its value at the mean speed of the run).
     exo : dict
         Exogenous signal arrays.
     speed_hz, theta_rad : ndarray
         True rotor speed [Hz] and angle [rad] at the ticks.
     plugin_on_s : list of float
         Switch-on times of the plug-ins [s].
+    plugin_reports : list of dict
+        Each plug-in's design report (``PluginContext.reports``).
     """
 
     program: Program
@@ -82,6 +95,7 @@ class Loop:
     speed_hz: np.ndarray
     theta_rad: np.ndarray
     plugin_on_s: list[float] = field(default_factory=list)
+    plugin_reports: list[dict] = field(default_factory=list)
 
 
 def _disturbance_arrays(scn: Scenario, plant: Plant, speed: np.ndarray, theta: np.ndarray):
@@ -107,6 +121,12 @@ def _disturbance_arrays(scn: Scenario, plant: Plant, speed: np.ndarray, theta: n
     return out
 
 
+def _speed_grid(speed: np.ndarray) -> list[float]:
+    """9 speeds [Hz] over the run's range (one if the speed is constant)."""
+    lo, hi = float(np.min(speed)), float(np.max(speed))
+    return list(np.linspace(lo, hi, 9)) if hi > lo else [lo]
+
+
 def build_loop(scn: Scenario) -> Loop:
     """Build the loop of a scenario (plant, stabilizer, plug-ins, disturbances)."""
     plant = resolve_plant(scn.plant)
@@ -126,16 +146,24 @@ def build_loop(scn: Scenario) -> Loop:
         inputs.append("d_in")
     else:
         exo.pop("d_in")
-    grid = None
-    if plant.speed_dependent:
-        lo, hi = float(np.min(speed)), float(np.max(speed))
-        grid = np.linspace(lo, hi, 9) if hi > lo else [lo]
-    b.plant("P", plant, u=inputs, y="y_p", speed_grid_hz=grid)
+    grid = _speed_grid(speed) if plant.speed_dependent else None
+    if plant.performance:
+        q = len(plant.performance)
+        b.plant("P", plant, u=inputs, y="y_all", speed_grid_hz=grid)
+        b.sum("y_p", [(f"y_all[0:{p}]", 1.0)])
+        b.sum("z", [(f"y_all[{p}:{p + q}]", 1.0)])
+    else:
+        b.plant("P", plant, u=inputs, y="y_p", speed_grid_hz=grid)
     b.sum("y", [("y_p", 1.0), ("d_out", 1.0)])
     b.sum("ym", [("y", 1.0), ("d_sens", 1.0)])
     b.sum("e", [("ym", -1.0)])
-    terms = [("e", 1.0)]
-    on_times = []
+    if callable(c1) and not isinstance(c1, control.LTI):
+        c1_at = c1
+        c1 = c1_at(float(np.mean(speed)))
+    else:
+        c1_at = None
+    terms = {"error": [("e", 1.0)], "control": [("u_c", 1.0)]}
+    on_times, reports = [], []
     for i, table in enumerate(scn.plugins):
         fld = f"plugin[{i}]"
         ptype = table.get("type")
@@ -144,13 +172,33 @@ def build_loop(scn: Scenario) -> Loop:
         on = table.get("on_s", 0.0)
         if isinstance(on, bool) or not isinstance(on, int | float) or not 0 <= on < scn.duration_s:
             raise ScenarioError(f"{fld}.on_s", on, f"a time in [0, {scn.duration_s}) s")
-        raw = PLUGINS[ptype](b, table, fld, plant, scn.dt_s, i)
+        inject = table.get("inject", "error")
+        if inject not in INJECT_POINTS:
+            raise ScenarioError(f"{fld}.inject", inject, f"one of {list(INJECT_POINTS)}")
+        label = table.get("name", ptype)
+        if not isinstance(label, str) or not label:
+            raise ScenarioError(f"{fld}.name", label, "a non-empty string")
+        own = {k: v for k, v in table.items() if k not in COMMON_PLUGIN_KEYS}
+        ctx = PluginContext(plant=plant, controller=c1,
+                            controller_at=c1_at or (lambda _s, c=c1: c), stabilizer=design,
+                            dt_s=scn.dt_s, index=i, speed_hz=speed, duration_s=scn.duration_s,
+                            inject=inject)
+        raw = PLUGINS[ptype](b, own, fld, ctx)
         b.gate(f"w{i}", raw, t_on_s=float(on))
-        terms.append((f"w{i}", 1.0))
+        terms[inject].append((f"w{i}", 1.0))
         on_times.append(float(on))
-    b.sum("e_c", terms)
-    b.lti("C1", c1, u="e_c", y="u")
-    return Loop(b.build(), plant, design, c1, exo, speed, theta, on_times)
+        reports.append({"type": ptype, "name": label, "on_s": float(on), "inject": inject,
+                        **ctx.reports})
+    b.sum("e_c", terms["error"])
+    c1_out = "u_c" if len(terms["control"]) > 1 else "u"
+    if c1_at is None:
+        b.lti("C1", c1, u="e_c", y=c1_out)
+    else:
+        sgrid = _speed_grid(speed)
+        b.scheduled_lti("C1", [c1_at(sp) for sp in sgrid], sgrid, u="e_c", y=c1_out)
+    if c1_out == "u_c":
+        b.sum("u", terms["control"])
+    return Loop(b.build(), plant, design, c1, exo, speed, theta, on_times, reports)
 
 
 def _certify_loop(loop: Loop) -> Certificate:
@@ -165,30 +213,65 @@ def _certify_loop(loop: Loop) -> Certificate:
 
 def run(scenario: Scenario | str, *, progress: Callable[[int, int], None] | None = None,
         certify_first: bool = True) -> Results:
-    """Run a scenario.
+    """Run a scenario (and its ``[[variant]]`` runs side by side).
 
     Parameters
     ----------
     scenario : Scenario, str or Path
         A validated scenario, or a TOML path / text for :func:`amblab.scenario.load_scenario`.
     progress : callable, optional
-        ``progress(done_steps, total_steps)``.
+        ``progress(done_steps, total_steps)`` over all runs.
     certify_first : bool
-        Certify the loop as implemented (spectral radius at frozen speeds over the profile's
-        range, plug-ins off and on) before simulating; an unstable design raises
-        :class:`amblab.errors.UnstableDesignError` and nothing is simulated.
+        Certify every loop as implemented (spectral radius at frozen speeds over the
+        profile's range, plug-ins off and on) before simulating any; an unstable design
+        raises :class:`amblab.errors.UnstableDesignError` and nothing is simulated.
 
     Returns
     -------
     Results
+        The base run; ``.variants`` holds the variants' results by name and
+        ``.tables["comparison"]`` compares them (when there are variants).
     """
     scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    loop = build_loop(scn)
-    meta: dict = {"name": scn.name, "description": scn.description, "amblab": __version__,
-                  "dt_s": scn.dt_s, "duration_s": scn.duration_s, "n_steps": scn.n_steps,
-                  "plant": loop.plant.name, "stabilizer": scn.stabilizer.get("type")}
-    if certify_first:
-        cert = _certify_loop(loop)
+    runs = [scn, *scn.variants]
+    for r in runs:
+        for i, name in enumerate(r.tables):
+            if name not in TABLES:
+                raise ScenarioError(f"analysis.tables[{i}]", name, f"one of {sorted(TABLES)}")
+    built = []
+    for r in runs:
+        try:
+            loop = build_loop(r)
+            cert = _certify_loop(loop) if certify_first else None
+        except Exception as exc:
+            if r is not scn:  # say which variant failed
+                exc.add_note(f"in variant '{r.label}'")
+            raise
+        built.append((r, loop, cert))
+    total = sum(r.n_steps for r in runs)
+    results, done = [], 0
+    for r, loop, cert in built:
+        cb = None
+        if progress is not None:
+            def cb(d, _t, off=done):
+                progress(off + d, total)
+        results.append(_run_one(r, loop, cert, cb))
+        done += r.n_steps
+    base = results[0]
+    if len(results) > 1:
+        base.variants = {r.label: res for r, res in zip(runs[1:], results[1:], strict=True)}
+        base.tables["comparison"] = comparison_table({r.label: res for r, res in
+                                                      zip(runs, results, strict=True)})
+    return base
+
+
+def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
+             progress: Callable[[int, int], None] | None) -> Results:
+    meta: dict = {"name": scn.name, "run": scn.label, "description": scn.description,
+                  "amblab": __version__, "dt_s": scn.dt_s, "duration_s": scn.duration_s,
+                  "n_steps": scn.n_steps, "plant": loop.plant.name,
+                  "stabilizer": scn.stabilizer.get("type")}
+    if cert is not None:
         meta["certificate"] = {
             "speeds_hz": cert.speeds_hz.tolist(),
             "spectral_radius": cert.spectral_radius.tolist(),
@@ -197,7 +280,9 @@ def run(scenario: Scenario | str, *, progress: Callable[[int, int], None] | None
     report = getattr(loop.stabilizer, "report", None)
     if callable(report):
         meta["stabilizer_report"] = report()
-    record = scn.record or ["y", "ym", "u", "e"]
+    if loop.plugin_reports:
+        meta["plugin_reports"] = loop.plugin_reports
+    record = scn.record or ["y", "ym", "u", "e"] + (["z"] if loop.plant.performance else [])
     t0 = time.perf_counter()
     out = simulate(loop.program, scn.n_steps, exo=loop.exo, speed_hz=loop.speed_hz,
                    theta_rad=loop.theta_rad, record=record, progress=progress)
@@ -208,10 +293,12 @@ def run(scenario: Scenario | str, *, progress: Callable[[int, int], None] | None
     chans, units = {}, {}
     for name in record:
         w = out[name].shape[1]
-        if name in ("u",):
+        if name in ("u", "u_c"):
             chans[name], units[name] = list(p.inputs), list(p.input_units)
         elif name == "d_in":
             chans[name], units[name] = list(p.disturbance_names), list(p.disturbance_units)
+        elif name == "z":
+            chans[name], units[name] = list(p.performance), list(p.performance_units)
         elif w == len(p.outputs):
             chans[name], units[name] = list(p.outputs), list(p.output_units)
         else:
@@ -222,10 +309,12 @@ def run(scenario: Scenario | str, *, progress: Callable[[int, int], None] | None
     if conv:
         tables["convergence_s"] = conv
     signals = [s for s in scn.signals if s in out]
-    return Results(time_s=out["t_s"], signals={k: out[k] for k in record}, channels=chans,
-                   units=units, speed_hz=loop.speed_hz, theta_rad=loop.theta_rad,
-                   scenario_toml=scn.text, meta=meta, windows=windows, orders=scn.orders,
-                   summary_signals=signals, tables=tables)
+    res = Results(time_s=out["t_s"], signals={k: out[k] for k in record}, channels=chans,
+                  units=units, speed_hz=loop.speed_hz, theta_rad=loop.theta_rad,
+                  scenario_toml=scn.text, meta=meta, windows=windows, orders=scn.orders,
+                  summary_signals=signals, tables=tables)
+    res.tables.update(compute_tables(res, scn.tables))
+    return res
 
 
 def _convergence(out: dict, loop: Loop, scn: Scenario, chans: dict) -> dict:

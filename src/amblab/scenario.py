@@ -7,6 +7,7 @@ The layout of a scenario file is documented in ``amblab example mbc500-lqgi``.
 
 from __future__ import annotations
 
+import copy
 import math
 import tomllib
 from collections.abc import Mapping
@@ -26,12 +27,16 @@ __all__ = [
     "example_names",
     "example_text",
     "MAX_SAMPLES",
+    "VARIANT_KEYS",
 ]
 
 MAX_SAMPLES = 200_000_000  # guard against a typo in dt_s / duration_s filling the memory
 
 _TOP_KEYS = ("meta", "simulation", "plant", "stabilizer", "speed", "disturbance", "analysis",
-             "plugin")
+             "plugin", "variant")
+
+#: top-level keys a ``[[variant]]`` may replace (wholesale) for a side-by-side run
+VARIANT_KEYS = ("plant", "stabilizer", "speed", "disturbance", "plugin", "simulation")
 
 
 @dataclass
@@ -78,6 +83,16 @@ class Scenario:
         The TOML text the scenario came from.
     base_dir : Path or None
         Directory relative paths in the scenario are resolved against.
+    raw : dict
+        The parsed TOML.
+    tables : list of str
+        Post-run tables to compute (:data:`amblab.analysis.tables.TABLES`).
+    label : str
+        Label of this run among the variants (``[meta] base_name``, default ``"base"``; a
+        variant's ``name``).
+    variants : list of Scenario
+        Runs side by side with this one (``[[variant]]``): the base scenario with some
+        top-level tables replaced.
     """
 
     name: str
@@ -97,6 +112,9 @@ class Scenario:
     text: str = ""
     base_dir: Path | None = None
     raw: dict = field(default_factory=dict)
+    tables: list[str] = field(default_factory=list)
+    label: str = "base"
+    variants: list[Scenario] = field(default_factory=list)
 
 
 def _table(d: Mapping, key: str, field_: str, required: bool = True) -> dict:
@@ -193,7 +211,8 @@ def scenario_from_dict(d: Mapping, *, text: str = "", base_dir: Path | None = No
     if not isinstance(raw_plug, list) or not all(isinstance(p, Mapping) for p in raw_plug):
         raise ScenarioError("plugin", raw_plug, "an array of tables [[plugin]]")
     ana = _table(d, "analysis", "", required=False)
-    _keys(ana, ("orders", "signals", "window"), "analysis")
+    _keys(ana, ("orders", "signals", "window", "tables"), "analysis")
+    tables = _str_list(ana, "tables", "analysis", [])
     orders = ana.get("orders", [1, 2, 3])
     if (not isinstance(orders, list) or not orders
             or not all(isinstance(o, int | float) and not isinstance(o, bool) for o in orders)
@@ -223,9 +242,47 @@ def scenario_from_dict(d: Mapping, *, text: str = "", base_dir: Path | None = No
     desc = meta.get("description", "")
     if not isinstance(name, str) or not isinstance(desc, str):
         raise ScenarioError("meta.name", name, "strings for meta.name and meta.description")
-    return Scenario(name, desc, dt, dur, n, plant, stab, speed, dists,
-                    [dict(p) for p in raw_plug], [float(o) for o in orders], signals, windows,
-                    record, text, base_dir, dict(d))
+    label = meta.get("base_name", "base")
+    if not isinstance(label, str) or not label.strip():
+        raise ScenarioError("meta.base_name", label, "a non-empty string")
+    scn = Scenario(name, desc, dt, dur, n, plant, stab, speed, dists,
+                   [dict(p) for p in raw_plug], [float(o) for o in orders], signals, windows,
+                   record, text, base_dir, dict(d), tables, label)
+    scn.variants = _variants(d, text, base_dir, label)
+    return scn
+
+
+def _variants(d: Mapping, text: str, base_dir: Path | None, base_label: str) -> list[Scenario]:
+    """The ``[[variant]]`` runs: the base scenario with top-level tables replaced."""
+    raw = d.get("variant", [])
+    if not isinstance(raw, list) or not all(isinstance(v, Mapping) for v in raw):
+        raise ScenarioError("variant", raw, "an array of tables [[variant]]")
+    out: list[Scenario] = []
+    labels = {base_label}
+    for i, v in enumerate(raw):
+        fld = f"variant[{i}]"
+        _keys(v, ("name",) + VARIANT_KEYS, fld)
+        name = v.get("name")
+        if not isinstance(name, str) or not name.strip() or "/" in name:
+            raise ScenarioError(f"{fld}.name", name, "a non-empty string without '/'")
+        if name in labels:
+            raise ScenarioError(f"{fld}.name", name,
+                                f"a name not used by the base run or another variant "
+                                f"({sorted(labels)})")
+        labels.add(name)
+        sub = {k: copy.deepcopy(val) for k, val in d.items() if k != "variant"}
+        for k in VARIANT_KEYS:
+            if k in v:
+                sub[k] = copy.deepcopy(v[k])
+        meta = dict(sub.get("meta", {}))
+        meta["base_name"] = name
+        sub["meta"] = meta
+        try:
+            scn = scenario_from_dict(sub, text=text, base_dir=base_dir)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{fld}({name}).{exc.field}", exc.value, exc.allowed) from None
+        out.append(scn)
+    return out
 
 
 def load_scenario(source: str | Path, *, base_dir: Path | None = None) -> Scenario:

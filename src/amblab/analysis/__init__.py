@@ -6,6 +6,7 @@
 - :mod:`~amblab.analysis.metrics`: RMS, peak, moving RMS, convergence time of a plug-in.
 - :mod:`~amblab.analysis.iso`: ISO 14839-3 zones of the peak sensitivity.
 - :mod:`~amblab.analysis.loop`: loop gain, S, T, gain/phase margins and peak |S|.
+- :mod:`~amblab.analysis.tables`: registry of named post-run tables (``[analysis] tables``).
 """
 
 from .harmonics import harmonic_amplitude_db, harmonics, whole_revolutions
@@ -19,6 +20,7 @@ from .loop import (
 )
 from .metrics import convergence_time, moving_rms, peak, rms
 from .spectrum import DB_FLOOR, amplitude_spectrum, psd, to_db
+from .tables import TABLES, compute_tables
 
 __all__ = [
     "harmonics",
@@ -40,4 +42,6 @@ __all__ = [
     "complementary_sensitivity",
     "LoopMargins",
     "loop_margins",
+    "TABLES",
+    "compute_tables",
 ]

@@ -56,9 +56,16 @@ class Plant:
     system : control.StateSpace or callable
         The fixed continuous model (``speed_dependent=False``) or a callable
         ``speed_hz -> control.StateSpace`` (``speed_dependent=True``), with
-        ``len(inputs) + n_disturbance`` inputs and ``len(outputs)`` outputs.
+        ``len(inputs) + n_disturbance`` inputs and ``len(outputs) + len(performance)``
+        outputs.
     disturbance_units : list of str, optional
         Unit of each disturbance input; defaults to ``"-"`` (unspecified).
+    performance : list of str, optional
+        Names of *performance outputs* (not measured: e.g. the transmitted force ``fx`` [N]
+        or torque [N m]); the model's outputs are then ``outputs + performance`` and the
+        runner records them as signal ``z``. Default none.
+    performance_units : list of str, optional
+        Unit of each performance output.
 
     Raises
     ------
@@ -93,6 +100,8 @@ class Plant:
     speed_dependent: bool
     system: SystemSource = field(repr=False)
     disturbance_units: list[str] | None = None
+    performance: list[str] = field(default_factory=list)
+    performance_units: list[str] | None = None
     _nstates: int = field(default=-1, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -111,7 +120,12 @@ class Plant:
         if self.disturbance_units is None:
             self.disturbance_units = ["-"] * self.n_disturbance
         self.disturbance_units = _names("disturbance_units", self.disturbance_units)
+        self.performance = _names("performance", self.performance)
+        if self.performance_units is None:
+            self.performance_units = ["-"] * len(self.performance)
+        self.performance_units = _names("performance_units", self.performance_units)
         for fname, lst, n in (
+            ("performance_units", self.performance_units, len(self.performance)),
             ("output_units", self.output_units, len(self.outputs)),
             ("input_units", self.input_units, len(self.inputs)),
             ("disturbance_names", self.disturbance_names, self.n_disturbance),
@@ -122,8 +136,9 @@ class Plant:
         all_in = self.inputs + self.disturbance_names
         if len(set(all_in)) != len(all_in):
             raise ConfigError("inputs", all_in, "unique control and disturbance input names")
-        if len(set(self.outputs)) != len(self.outputs):
-            raise ConfigError("outputs", self.outputs, "unique output names")
+        all_out = self.outputs + self.performance
+        if len(set(all_out)) != len(all_out):
+            raise ConfigError("outputs", all_out, "unique output and performance names")
         if not isinstance(self.speed_dependent, bool):
             raise ConfigError("speed_dependent", self.speed_dependent, "True or False")
         if self.speed_dependent:
@@ -138,7 +153,7 @@ class Plant:
                                   "(set speed_dependent=True for a callable)")
             self.system = self._check(as_statespace(self.system, field="system"), 0.0)
         # validate the shapes once (at speed 0) and fix the state dimension
-        self._nstates = self.statespace(0.0).nstates
+        self._nstates = self.full_statespace(0.0).nstates
 
     @property
     def n_control(self) -> int:
@@ -151,7 +166,7 @@ class Plant:
         return len(self.outputs)
 
     def statespace(self, speed_hz: float = 0.0) -> control.StateSpace:
-        """Continuous-time model at a rotor speed.
+        """Continuous-time model from the inputs to the measured outputs at a rotor speed.
 
         Parameters
         ----------
@@ -162,7 +177,8 @@ class Plant:
         -------
         control.StateSpace
             ``dt = 0``; inputs ``[control inputs..., disturbance inputs...]``, outputs
-            ``outputs``, with those names set on the python-control object.
+            ``outputs`` (the performance outputs are left out: see
+            :meth:`full_statespace`), with those names set on the python-control object.
 
         Raises
         ------
@@ -170,6 +186,19 @@ class Plant:
             If ``speed_hz`` is not finite, or the model returned by a speed-dependent
             plant's callable has the wrong shape, a different number of states than at
             speed 0, is discrete, or has non-finite matrices.
+        """
+        sys = self.full_statespace(speed_hz)
+        if not self.performance:
+            return sys
+        p = len(self.outputs)
+        return control.ss(sys.A, sys.B, sys.C[:p], sys.D[:p], 0,
+                          inputs=self.inputs + self.disturbance_names,
+                          outputs=self.outputs, name=self.name)
+
+    def full_statespace(self, speed_hz: float = 0.0) -> control.StateSpace:
+        """The model with outputs ``outputs + performance`` at a rotor speed [Hz].
+
+        Same as :meth:`statespace` when the plant has no performance outputs.
         """
         try:
             speed = float(speed_hz)
@@ -190,7 +219,7 @@ class Plant:
             sys = self.system
         return control.ss(sys.A, sys.B, sys.C, sys.D, 0,
                           inputs=self.inputs + self.disturbance_names,
-                          outputs=self.outputs, name=self.name)
+                          outputs=self.outputs + self.performance, name=self.name)
 
     def _check(self, sys: control.StateSpace, speed_hz: float) -> control.StateSpace:
         where = f"{self.name}.system (speed_hz={speed_hz})"
@@ -200,8 +229,10 @@ class Plant:
         if sys.ninputs != n_in:
             raise ConfigError(f"{where}.ninputs", sys.ninputs,
                               f"{n_in} = len(inputs) + n_disturbance")
-        if sys.noutputs != len(self.outputs):
-            raise ConfigError(f"{where}.noutputs", sys.noutputs, f"{len(self.outputs)} outputs")
+        n_out = len(self.outputs) + len(self.performance)
+        if sys.noutputs != n_out:
+            raise ConfigError(f"{where}.noutputs", sys.noutputs,
+                              f"{n_out} = len(outputs) + len(performance) outputs")
         if self._nstates >= 0 and sys.nstates != self._nstates:
             raise ConfigError(f"{where}.nstates", sys.nstates,
                               f"{self._nstates} states (the same at every speed)")

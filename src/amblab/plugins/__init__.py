@@ -1,17 +1,20 @@
 """Plug-in controllers: added to the error at the input of the stabilizer, ``u = C1(e + w)``.
 
 A plug-in type is registered in :data:`PLUGINS` as
-``fn(builder, table, field, plant, dt, index) -> name of its raw output signal``: it adds its
-blocks to the :class:`~amblab.sim.program.LoopBuilder` (reading the error signal ``"e"``) and
-the runner gates the output on at the table's ``on_s`` and adds it to the error. The method
-issues register theirs here.
+``fn(builder, table, field, ctx) -> name of its raw output signal``: it adds its blocks to the
+:class:`~amblab.sim.program.LoopBuilder` (reading the error signal ``ctx.error``) and the
+runner gates the output on at the table's ``on_s`` and adds it at the injection point
+(``inject = "error"``, the default: to the error at the input of C1; ``"control"``: to the
+control after C1). ``table`` holds the plug-in's own keys (the runner strips
+:data:`COMMON_PLUGIN_KEYS`); ``ctx`` is a :class:`PluginContext`.
 """
 
 from collections.abc import Callable
 
+from .context import COMMON_PLUGIN_KEYS, INJECT_POINTS, PluginContext
 from .lti import lti_plugin
 
-__all__ = ["PLUGINS", "lti_plugin"]
+__all__ = ["PLUGINS", "PluginContext", "COMMON_PLUGIN_KEYS", "INJECT_POINTS", "lti_plugin"]
 
 #: plug-in type -> builder function (see the module docstring)
 PLUGINS: dict[str, Callable] = {"lti": lti_plugin}

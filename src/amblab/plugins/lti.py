@@ -6,39 +6,37 @@ import control
 import numpy as np
 
 from ..errors import ConfigError, ScenarioError
-from ..plants.base import Plant
 from ..sim.program import LoopBuilder
 from ..systems import as_statespace
+from .context import PluginContext
 
 __all__ = ["lti_plugin"]
 
 
-def lti_plugin(b: LoopBuilder, table: dict, fld: str, plant: Plant, dt: float, i: int) -> str:
+def lti_plugin(b: LoopBuilder, table: dict, fld: str, ctx: PluginContext) -> str:
     """Add ``w = F(z) e`` per axis; ``[[plugin]] type = "lti"``, ``num``/``den`` in z^-1.
 
     Parameters
     ----------
     b : LoopBuilder
     table : dict
-        ``{"type": "lti", "on_s": t, "num": [...], "den": [...]}``, coefficients of
+        ``{"num": [...], "den": [...]}``, coefficients of
         ``F(z^-1) = (n0 + n1 z^-1 + ...) / (d0 + d1 z^-1 + ...)`` (MATLAB ``filter`` order).
     fld : str
         Field path for error messages (``plugin[0]``).
-    plant : Plant
-    dt : float
-        Sample period [s].
-    i : int
-        Index of the plug-in.
+    ctx : PluginContext
+        The loop (plant, sample period, index, injection point).
 
     Returns
     -------
     str
         Name of the raw (ungated) output signal.
     """
-    allowed = {"type", "on_s", "num", "den"}
+    allowed = {"num", "den"}
     extra = sorted(set(table) - allowed)
     if extra:
-        raise ScenarioError(f"{fld}.{extra[0]}", table[extra[0]], f"one of {sorted(allowed)}")
+        raise ScenarioError(f"{fld}.{extra[0]}", table[extra[0]],
+                            f"one of {sorted(allowed)} (or the common keys on_s, inject, name)")
     coef = {}
     for key in ("num", "den"):
         val = table.get(key)
@@ -53,10 +51,14 @@ def lti_plugin(b: LoopBuilder, table: dict, fld: str, plant: Plant, dt: float, i
     num = np.pad(coef["num"], (0, n - len(coef["num"])))
     den = np.pad(coef["den"], (0, n - len(coef["den"])))
     try:
-        ss = as_statespace((num, den), dt=dt, field=fld)
+        ss = as_statespace((num, den), dt=ctx.dt_s, field=fld)
     except ConfigError as exc:
         raise ScenarioError(f"{fld}.{exc.field}", exc.value, exc.allowed) from None
-    name = f"plugin{i}"
-    ny = len(plant.outputs)
-    b.lti(name, control.append(*([ss] * ny)) if ny > 1 else ss, u="e", y=f"{name}_raw")
+    if ctx.inject == "control" and ctx.output_width != len(ctx.plant.outputs):
+        raise ScenarioError(f"{fld}.inject", ctx.inject,
+                            '"error" (this plant has as many outputs as control inputs '
+                            "only for square plants)")
+    name = f"plugin{ctx.index}"
+    ny = len(ctx.plant.outputs)
+    b.lti(name, control.append(*([ss] * ny)) if ny > 1 else ss, u=ctx.error, y=f"{name}_raw")
     return f"{name}_raw"

@@ -31,6 +31,7 @@ __all__ = [
     "OP_TVSOS",
     "OP_ANGLE_LTI",
     "OP_MODULATE",
+    "OP_SCHED_LTI",
     "SIG_T",
     "SIG_SPEED",
     "SIG_THETA",
@@ -48,6 +49,8 @@ OP_GATE = 4  # y = u for t_on <= t < t_off, else 0
 OP_TVSOS = 5  # cascade of biquads whose coefficients follow the measured speed
 OP_ANGLE_LTI = 6  # discrete state space advanced on rotor-angle events, output held
 OP_MODULATE = 7  # y = u cos(order * theta_meas + phase): coefficients driven by the angle
+OP_SCHED_LTI = 8  # discrete state space, matrices interpolated linearly in the measured speed
+# 9-10 Kang & Tsao plug-in blocks, 11-12 Xu (2017) blocks, 13-14 Okada angular blocks
 
 SIG_T = 0
 SIG_SPEED = 1
@@ -198,6 +201,57 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                 cth = math.cos(par[p0] * sig[SIG_THETA_MEAS] + par[p0 + 1])
                 for i in range(no):
                     sig[out_idx[o0 + i]] = sig[in_idx[i0 + i]] * cth
+            elif op == OP_SCHED_LTI:
+                # params: grid (ng) | A (ng n n) | B (ng n m) | C (ng no n) | D (ng no m);
+                # each matrix interpolated linearly in the measured speed, clamped at the ends
+                n = ipar[q0]
+                ng = ipar[q0 + 3]
+                fd = ipar[q0 + 4]
+                m = ni
+                spd = sig[SIG_SPEED_MEAS]
+                g = 0
+                w = 0.0
+                if ng > 1:
+                    if spd >= par[p0 + ng - 1]:
+                        g = ng - 2
+                        w = 1.0
+                    elif spd > par[p0]:
+                        while par[p0 + g + 1] < spd:
+                            g += 1
+                        w = (spd - par[p0 + g]) / (par[p0 + g + 1] - par[p0 + g])
+                g1 = g + 1 if ng > 1 else g
+                a0 = p0 + ng
+                b0 = a0 + ng * n * n
+                c0 = b0 + ng * n * m
+                d0 = c0 + ng * no * n
+                for j in range(m):
+                    scratch[j] = sig[in_idx[i0 + j]]
+                for i in range(no):
+                    acc = 0.0
+                    for j in range(n):
+                        r = i * n + j
+                        acc += ((1.0 - w) * par[c0 + g * no * n + r]
+                                + w * par[c0 + g1 * no * n + r]) * state[s0 + j]
+                    if fd:
+                        for j in range(m):
+                            r = i * m + j
+                            acc += ((1.0 - w) * par[d0 + g * no * m + r]
+                                    + w * par[d0 + g1 * no * m + r]) * scratch[j]
+                    sig[out_idx[o0 + i]] = acc
+                if fd:
+                    for i in range(n):
+                        acc = 0.0
+                        for j in range(n):
+                            r = i * n + j
+                            acc += ((1.0 - w) * par[a0 + g * n * n + r]
+                                    + w * par[a0 + g1 * n * n + r]) * state[s0 + j]
+                        for j in range(m):
+                            r = i * m + j
+                            acc += ((1.0 - w) * par[b0 + g * n * m + r]
+                                    + w * par[b0 + g1 * n * m + r]) * scratch[j]
+                        scratch[m + i] = acc
+                    for i in range(n):
+                        state[s0 + i] = scratch[m + i]
             elif op == OP_ANGLE_LTI:
                 n = ipar[q0]
                 npr = ipar[q0 + 2]  # events per revolution
@@ -301,6 +355,35 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                         acc += par[a0 + i * n + j] * state[s0 + j]
                     for j in range(m):
                         acc += par[b0 + i * m + j] * scratch[j]
+                    scratch[m + i] = acc
+                for i in range(n):
+                    state[s0 + i] = scratch[m + i]
+            elif op == OP_SCHED_LTI:
+                ng = ipar[q0 + 3]
+                spd = speed_meas[k]
+                g = 0
+                w = 0.0
+                if ng > 1:
+                    if spd >= par[p0 + ng - 1]:
+                        g = ng - 2
+                        w = 1.0
+                    elif spd > par[p0]:
+                        while par[p0 + g + 1] < spd:
+                            g += 1
+                        w = (spd - par[p0 + g]) / (par[p0 + g + 1] - par[p0 + g])
+                g1 = g + 1 if ng > 1 else g
+                a0 = p0 + ng
+                b0 = a0 + ng * n * n
+                for i in range(n):
+                    acc = 0.0
+                    for j in range(n):
+                        r = i * n + j
+                        acc += ((1.0 - w) * par[a0 + g * n * n + r]
+                                + w * par[a0 + g1 * n * n + r]) * state[s0 + j]
+                    for j in range(m):
+                        r = i * m + j
+                        acc += ((1.0 - w) * par[b0 + g * n * m + r]
+                                + w * par[b0 + g1 * n * m + r]) * scratch[j]
                     scratch[m + i] = acc
                 for i in range(n):
                     state[s0 + i] = scratch[m + i]

@@ -52,6 +52,19 @@ def _block_sys(prog: Program, spec, speed_hz: float, t_s: float) -> control.Stat
         return sd
     if spec.kind == "lti":
         return d["sys"]
+    if spec.kind == "sched_lti":
+        # matrices interpolated linearly in speed, clamped (numpy, independent of the kernel)
+        grid = np.asarray(d["grid"], float)
+        mats = []
+        for attr in ("A", "B", "C", "D"):
+            stack = np.array([np.asarray(getattr(s, attr), float) for s in d["systems"]])
+            if len(grid) == 1:
+                mats.append(stack[0])
+                continue
+            flat = stack.reshape(len(grid), -1)
+            val = [np.interp(speed_hz, grid, flat[:, i]) for i in range(flat.shape[1])]
+            mats.append(np.asarray(val).reshape(stack.shape[1:]))
+        return control.ss(*mats, dt)
     if spec.kind == "sum":
         w = prog.width(spec.output)
         dd = np.hstack([g * np.eye(w) for g in d["gains"]])

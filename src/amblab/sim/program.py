@@ -46,8 +46,8 @@ class BlockSpec:
     Attributes
     ----------
     kind : str
-        ``plant``, ``lti``, ``sum``, ``gain``, ``gate``, ``tvsos``, ``modulate`` or
-        ``angle_lti``.
+        ``plant``, ``lti``, ``sched_lti``, ``sum``, ``gain``, ``gate``, ``tvsos``,
+        ``modulate`` or ``angle_lti``.
     name : str
         Block name (unique).
     inputs : list of str
@@ -257,9 +257,11 @@ class LoopBuilder:
         """
         fn: Callable | None = None
         if hasattr(sys, "statespace"):
-            fn = sys.statespace if getattr(sys, "speed_dependent", True) else None
+            # a Plant: all its outputs (measured, then performance outputs)
+            get = getattr(sys, "full_statespace", sys.statespace)
+            fn = get if getattr(sys, "speed_dependent", True) else None
             if fn is None:
-                sys = sys.statespace(0.0)
+                sys = get(0.0)
         elif callable(sys) and not isinstance(sys, control.LTI):
             fn = sys
         if fn is None:
@@ -368,6 +370,44 @@ class LoopBuilder:
         self._add(BlockSpec("angle_lti", name, u, y,
                             {"sys": ss, "N": int(events_per_rev), "min_speed": min_speed_hz}))
 
+    def scheduled_lti(self, name: str, systems: Sequence, grid_hz: Sequence[float],
+                      u: str | Sequence[str], y: str) -> None:
+        """Discrete LTI block whose matrices follow the measured speed (gain scheduling).
+
+        ``A, B, C, D`` are tabulated at the speeds ``grid_hz`` [Hz] and interpolated linearly
+        in ``speed_meas_hz`` every tick (clamped outside the grid); the state is kept across
+        changes. Use it for a stabilizer or filter designed at several speeds.
+
+        Parameters
+        ----------
+        name : str
+            Block name.
+        systems : sequence of control.StateSpace
+            Discrete systems (sample period ``dt``) of equal shapes, one per grid speed.
+        grid_hz : sequence of float
+            Distinct finite speeds [Hz], in any order (sorted here with their systems).
+        u, y : str
+            Input signal reference(s) and output signal name.
+        """
+        systems = [as_statespace(s, dt=self.dt, field=f"block {name}") for s in systems]
+        grid = [float(g) for g in grid_hz]
+        if not systems or len(grid) != len(systems):
+            raise ConfigError(f"block {name}.grid_hz", grid_hz,
+                              f"one speed [Hz] per system ({len(systems)} systems)")
+        if len(set(grid)) != len(grid) or not all(map(math.isfinite, grid)):
+            raise ConfigError(f"block {name}.grid_hz", grid_hz, "distinct finite speeds [Hz]")
+        for s in systems:
+            if not is_discrete(s) or not math.isclose(float(s.dt), self.dt, rel_tol=1e-9):
+                raise ConfigError(f"block {name}.dt", s.dt,
+                                  f"discrete systems with dt = {self.dt}")
+            if s.A.shape != systems[0].A.shape or s.D.shape != systems[0].D.shape:
+                raise ConfigError(f"block {name}", "shape change over speed",
+                                  "the same state/input/output sizes at every speed")
+        pairs = sorted(zip(grid, systems, strict=True), key=lambda gs: gs[0])
+        u = [u] if isinstance(u, str) else list(u)
+        self._add(BlockSpec("sched_lti", name, u, y, {"grid": [g for g, _ in pairs],
+                                                      "systems": [s for _, s in pairs]}))
+
     # -- build --------------------------------------------------------------------------------
     def build(self) -> Program:
         """Check the wiring and lay the loop out for the kernel."""
@@ -376,7 +416,7 @@ class LoopBuilder:
 
 def _out_width(spec: BlockSpec, widths: dict[str, int]) -> int:
     d = spec.data
-    if spec.kind == "plant":
+    if spec.kind in ("plant", "sched_lti"):
         return d["systems"][0].noutputs
     if spec.kind in ("lti", "angle_lti"):
         return d["sys"].noutputs
@@ -450,7 +490,7 @@ def _build(bld: LoopBuilder) -> Program:
 
 def _check_input_width(s: BlockSpec, nin: int, prog: Program) -> None:
     d = s.data
-    if s.kind == "plant":
+    if s.kind in ("plant", "sched_lti"):
         need = d["systems"][0].ninputs
     elif s.kind in ("lti", "angle_lti"):
         need = d["sys"].ninputs
@@ -491,6 +531,19 @@ def _lower(s: BlockSpec, in_idx: np.ndarray, out_idx: np.ndarray, dt: float):
             ipar = np.array([len(sts), len(ins), len(outs), len(grid)], np.int64)
             yield (K.OP_PLANT, 0, in_idx[ins], out_idx[outs], par, ipar,
                    np.zeros(len(sts) + len(ins)))
+    elif s.kind == "sched_lti":
+        mats = [tuple(np.asarray(m, f64) for m in (ss.A, ss.B, ss.C, ss.D))
+                for ss in d["systems"]]
+        grid = np.asarray(d["grid"], f64)
+        pat = [sum(np.abs(m[i]) for m in mats) for i in range(4)]
+        for sts, ins, outs in block_components(*pat):
+            feed = int(np.any(pat[3][np.ix_(outs, ins)] != 0))
+            sel = [(sts, sts), (sts, ins), (outs, sts), (outs, ins)]
+            par = np.concatenate([grid] + [np.concatenate([m[i][np.ix_(*sel[i])].ravel()
+                                                           for m in mats]) for i in range(4)])
+            ipar = np.array([len(sts), len(ins), len(outs), len(grid), feed], np.int64)
+            yield (K.OP_SCHED_LTI, feed, in_idx[ins], out_idx[outs], par, ipar,
+                   np.zeros(len(sts)))
     elif s.kind in ("lti", "angle_lti"):
         ss = d["sys"]
         a, b, c, dd = (np.asarray(m, f64) for m in (ss.A, ss.B, ss.C, ss.D))

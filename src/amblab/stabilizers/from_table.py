@@ -130,14 +130,35 @@ def _pid(table: dict, plant: Plant, dt: float):
 
 
 def _given(table: dict, plant: Plant, dt: float):
-    """A controller the user brings (Python API): ``{"type": "given", "controller": sys}``."""
+    """A controller the user brings (Python API): ``{"type": "given", "controller": sys}``.
+
+    ``sys`` is a discrete python-control system from the error to the control, or a callable
+    ``speed_hz -> system`` for a speed-scheduled controller (the runner tabulates it over
+    the run's speed range and interpolates its matrices in the measured speed).
+    """
     extra = sorted(set(table) - {"type", "controller"})
     if extra:
         raise ScenarioError(f"stabilizer.{extra[0]}", table[extra[0]], "type and controller")
     sys = table.get("controller")
+    if callable(sys) and not isinstance(sys, control.LTI):
+        first = _check_given(sys(0.0), plant, dt)
+
+        def at(speed_hz: float) -> control.StateSpace:
+            ss = _check_given(sys(float(speed_hz)), plant, dt)
+            if ss.nstates != first.nstates:
+                raise ScenarioError("stabilizer.controller", f"{ss.nstates} states at "
+                                    f"{speed_hz} Hz", f"{first.nstates} states at every speed")
+            return ss
+
+        return None, at
+    return None, _check_given(sys, plant, dt)
+
+
+def _check_given(sys, plant: Plant, dt: float) -> control.StateSpace:
     if not isinstance(sys, control.LTI):
         raise ScenarioError("stabilizer.controller", type(sys).__name__,
-                            "a discrete python-control StateSpace or TransferFunction")
+                            "a discrete python-control StateSpace or TransferFunction "
+                            "(or a callable speed_hz -> one)")
     ss = control.ss(sys)
     if not ss.dt or abs(float(ss.dt) - dt) > 1e-12 * dt:
         raise ScenarioError("stabilizer.controller.dt", ss.dt, f"the scenario's dt_s = {dt}")
@@ -145,8 +166,9 @@ def _given(table: dict, plant: Plant, dt: float):
     if ss.ninputs != ny or ss.noutputs != nu:
         raise ScenarioError("stabilizer.controller", f"{ss.ninputs} in, {ss.noutputs} out",
                             f"{ny} inputs (errors) and {nu} outputs (control inputs)")
-    return None, ss
+    return ss
 
 
-#: stabilizer type -> function(table, plant, dt) -> (design, controller)
+#: stabilizer type -> function(table, plant, dt) -> (design, controller); the controller is a
+#: discrete StateSpace, or a callable speed_hz -> StateSpace for a speed-scheduled one
 STABILIZERS: dict[str, Callable] = {"lqgi": _lqgi, "pid": _pid, "given": _given}
