@@ -155,11 +155,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else default_out
     name = getattr(scenario, "name", "") or "scenario"
     n_steps = getattr(scenario, "n_steps", None)
+    if n_steps is not None:  # the base run and its variants
+        n_steps += sum(v.n_steps for v in getattr(scenario, "variants", []))
     dt_s = getattr(scenario, "dt_s", None)
     if not args.quiet:
         duration = getattr(scenario, "duration_s", None)
         if duration is not None and dt_s is not None:
-            print(f"amblab: running '{name}': {duration:g} s at dt = {dt_s:g} s", file=sys.stderr)
+            nvar = len(getattr(scenario, "variants", []))
+            more = f" (+ {nvar} variant run{'s' if nvar > 1 else ''})" if nvar else ""
+            print(f"amblab: running '{name}': {duration:g} s at dt = {dt_s:g} s{more}",
+                  file=sys.stderr)
     progress = None
     if not args.quiet:
         from .progress import Progress
@@ -179,7 +184,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         folder = next(iter(files.values())).parent if files else out
         print(f"results in {folder}{os.sep}: {', '.join(files)}")
         print()
-        print(format_summary_table(results.summary()))
+        summary = results.summary()
+        print(format_summary_table(summary))
+        comparison = summary.get("tables", {}).get("comparison")
+        if comparison:
+            print()
+            print(format_comparison_table(comparison))
     return EXIT_OK
 
 
@@ -223,6 +233,47 @@ def format_summary_table(summary: dict[str, Any]) -> str:
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     lines = ["  ".join(c.ljust(wd) for c, wd in zip(r, widths, strict=True)).rstrip() for r in rows]
     return "\n".join(lines)
+
+
+def format_comparison_table(table: dict[str, Any]) -> str:
+    """The runs of a scenario side by side: RMS per channel, one row per run.
+
+    Parameters
+    ----------
+    table : dict
+        ``summary["tables"]["comparison"]`` (:func:`amblab.compare.comparison_table`).
+
+    Returns
+    -------
+    str
+        One block per window and signal: ``run`` then one RMS column per channel.
+
+    Examples
+    --------
+    >>> t = {"runs": ["base", "off"], "units": {"y": {"XT": "m"}},
+    ...      "rms": {"steady": {"y": {"base": {"XT": 1e-7}, "off": {"XT": 2e-6}}}}}
+    >>> print(format_comparison_table(t))
+    RMS of y, window 'steady'
+    run   XT
+    base  100 nm
+    off   2 µm
+    """
+    blocks = []
+    for wname, sigs in table.get("rms", {}).items():
+        for sig, runs in sigs.items():
+            units = table.get("units", {}).get(sig, {})
+            chans = list(units)
+            rows = [["run", *chans]]
+            for run_name in table.get("runs", []):
+                vals = runs.get(run_name)
+                rows.append([run_name, *(("-" if vals is None else _eng(vals[c], units[c]))
+                                         for c in chans)])
+            widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+            lines = [f"RMS of {sig}, window '{wname}'"]
+            lines += ["  ".join(c.ljust(wd) for c, wd in zip(r, widths, strict=True)).rstrip()
+                      for r in rows]
+            blocks.append("\n".join(lines))
+    return "\n\n".join(blocks)
 
 
 def _eng(value: float, unit: str) -> str:
