@@ -176,3 +176,19 @@ def test_plugin_common_keys_are_validated():
     res = amblab.run(plug + 'name = "half"\n')
     assert res.meta["plugin_reports"][0]["name"] == "half"
     assert scenario_from_dict  # imported API stays public
+
+
+def test_reference_run_gives_db_change_and_rms_ratio():
+    text = VARIANTS.replace('signals = ["y", "u"]',
+                            'signals = ["y", "u"]\nreference_run = "stabilizer only"')
+    res = amblab.run(text)
+    t = res.tables["comparison"]
+    assert t["reference"] == "stabilizer only"
+    db = t["db"]["steady"]["y"]
+    change = t["db_change"]["steady"]["y"]["base"]["x"]["1"]
+    assert change == pytest.approx(db["base"]["x"]["1"] - db["stabilizer only"]["x"]["1"])
+    rms = t["rms"]["steady"]["u"]
+    assert t["rms_ratio"]["steady"]["u"]["slower"]["ux"] == pytest.approx(
+        rms["slower"]["ux"] / rms["stabilizer only"]["ux"])
+    with pytest.raises(ScenarioError, match="reference_run"):
+        load_scenario(text.replace('reference_run = "stabilizer only"', 'reference_run = "x"'))

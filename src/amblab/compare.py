@@ -25,7 +25,7 @@ __all__ = ["comparison_table", "plot_comparison"]
 _POINTS = 6000  # peak-hold bins drawn per spectrum
 
 
-def comparison_table(runs: dict[str, Results]) -> dict[str, Any]:
+def comparison_table(runs: dict[str, Results], reference: str | None = None) -> dict[str, Any]:
     """RMS and harmonic levels of several runs, side by side.
 
     Parameters
@@ -33,6 +33,8 @@ def comparison_table(runs: dict[str, Results]) -> dict[str, Any]:
     runs : dict of str to Results
         Run label -> results (the base run first); the windows and signals are those of
         the first run, matched by name in the others.
+    reference : str, optional
+        Label of the run the others are compared with (e.g. ``"stabilizer only"``).
 
     Returns
     -------
@@ -40,7 +42,9 @@ def comparison_table(runs: dict[str, Results]) -> dict[str, Any]:
         ``{"runs": [labels], "rms": {window: {signal: {run: {channel: rms}}}},
         "db": {window: {signal: {run: {channel: {order: dB re 1 unit}}}}},
         "units": {signal: {channel: unit}}}``. A run without the window or signal, or whose
-        harmonics are undefined there (not rotating), has ``null`` entries.
+        harmonics are undefined there (not rotating), has ``null`` entries. With a
+        ``reference`` also ``"reference"``, ``"rms_ratio"`` (RMS / the reference's RMS) and
+        ``"db_change"`` (dB minus the reference's dB: negative = suppressed), same nesting.
     """
     labels = list(runs)
     summaries = {k: r.summary() for k, r in runs.items()}
@@ -64,7 +68,25 @@ def comparison_table(runs: dict[str, Results]) -> dict[str, Any]:
                     for ch, v in entry.items()}
     units = {sig: dict(zip(first.channels[sig], first.units[sig], strict=True))
              for sig in first.summarized}
-    return {"runs": labels, "rms": rms, "db": db, "units": units}
+    out = {"runs": labels, "rms": rms, "db": db, "units": units}
+    if reference is not None:
+        out["reference"] = reference
+        out["rms_ratio"] = _relative(rms, reference, lambda a, b: a / b if b > 0 else None)
+        out["db_change"] = _relative(db, reference, lambda a, b: a - b)
+    return out
+
+
+def _relative(table: dict, ref: str, op) -> dict:
+    """``op(value, reference value)`` over a {window: {signal: {run: ...}}} table."""
+    def rel(x, r):
+        if x is None or r is None:
+            return None
+        if isinstance(x, dict):
+            return {k: rel(v, r.get(k)) for k, v in x.items()}
+        return op(x, r)
+
+    return {w: {sig: {run: rel(v, runs.get(ref)) for run, v in runs.items()}
+                for sig, runs in sigs.items()} for w, sigs in table.items()}
 
 
 def _window_signal(summary: dict, window: str, signal: str) -> dict | None:

@@ -260,8 +260,9 @@ def run(scenario: Scenario | str, *, progress: Callable[[int, int], None] | None
     base = results[0]
     if len(results) > 1:
         base.variants = {r.label: res for r, res in zip(runs[1:], results[1:], strict=True)}
-        base.tables["comparison"] = comparison_table({r.label: res for r, res in
-                                                      zip(runs, results, strict=True)})
+        base.tables["comparison"] = comparison_table(
+            {r.label: res for r, res in zip(runs, results, strict=True)},
+            reference=scn.reference_run)
     return base
 
 

@@ -93,6 +93,8 @@ class Scenario:
     variants : list of Scenario
         Runs side by side with this one (``[[variant]]``): the base scenario with some
         top-level tables replaced.
+    reference_run : str or None
+        ``[analysis] reference_run``: the run the comparison table compares the others with.
     """
 
     name: str
@@ -115,6 +117,7 @@ class Scenario:
     tables: list[str] = field(default_factory=list)
     label: str = "base"
     variants: list[Scenario] = field(default_factory=list)
+    reference_run: str | None = None
 
 
 def _table(d: Mapping, key: str, field_: str, required: bool = True) -> dict:
@@ -211,7 +214,7 @@ def scenario_from_dict(d: Mapping, *, text: str = "", base_dir: Path | None = No
     if not isinstance(raw_plug, list) or not all(isinstance(p, Mapping) for p in raw_plug):
         raise ScenarioError("plugin", raw_plug, "an array of tables [[plugin]]")
     ana = _table(d, "analysis", "", required=False)
-    _keys(ana, ("orders", "signals", "window", "tables"), "analysis")
+    _keys(ana, ("orders", "signals", "window", "tables", "reference_run"), "analysis")
     tables = _str_list(ana, "tables", "analysis", [])
     orders = ana.get("orders", [1, 2, 3])
     if (not isinstance(orders, list) or not orders
@@ -249,6 +252,11 @@ def scenario_from_dict(d: Mapping, *, text: str = "", base_dir: Path | None = No
                    [dict(p) for p in raw_plug], [float(o) for o in orders], signals, windows,
                    record, text, base_dir, dict(d), tables, label)
     scn.variants = _variants(d, text, base_dir, label)
+    ref = ana.get("reference_run")
+    names = [label] + [v.label for v in scn.variants]
+    if ref is not None and ref not in names:
+        raise ScenarioError("analysis.reference_run", ref, f"the name of a run: one of {names}")
+    scn.reference_run = ref
     return scn
 
 
@@ -274,6 +282,8 @@ def _variants(d: Mapping, text: str, base_dir: Path | None, base_label: str) -> 
         for k in VARIANT_KEYS:
             if k in v:
                 sub[k] = copy.deepcopy(v[k])
+        if isinstance(sub.get("analysis"), Mapping):  # the comparison belongs to the base
+            sub["analysis"] = {k: a for k, a in sub["analysis"].items() if k != "reference_run"}
         meta = dict(sub.get("meta", {}))
         meta["base_name"] = name
         sub["meta"] = meta
