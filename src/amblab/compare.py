@@ -15,7 +15,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .analysis.spectrum import amplitude_spectrum, to_db
-from .plots import _peak_hold, _save
+from .plots import _figure_legend, _peak_hold, _save
 
 if TYPE_CHECKING:
     from .results import Results
@@ -147,10 +147,7 @@ def plot_comparison(runs: dict[str, Results], outdir: str | os.PathLike) -> list
         nyq = 0.5 / first.dt_s
         axes[-1].set_xlim(0.0, min(nyq, f_top) if f_top > 0 else nyq)
         axes[-1].set_xlabel("frequency [Hz]")
-        handles, labs = axes[0].get_legend_handles_labels()
-        if handles:
-            fig.legend(handles, labs, loc="outside lower center", ncols=min(len(handles), 3),
-                       fontsize="small", frameon=False)
+        _figure_legend(fig, axes[0], title=None)
         fig.suptitle(f"{first.name}: spectra of '{sig}' side by side, window '{wname}'")
         paths.append(_save(fig, outdir / f"compare_spectrum_{stem}.png"))
 
@@ -171,10 +168,7 @@ def plot_comparison(runs: dict[str, Results], outdir: str | os.PathLike) -> list
             ax.set_yscale("log")
             ax.set_title(f"window '{w.name}'", fontsize="small")
             ax.grid(True, axis="y", alpha=0.4)
-        handles, labs = axes[0].get_legend_handles_labels()
-        if handles:
-            fig.legend(handles, labs, loc="outside lower center", ncols=min(len(handles), 3),
-                       fontsize="small", frameon=False)
+        _figure_legend(fig, axes[0], title=None)
         fig.suptitle(f"{first.name}: RMS of '{sig}' per run")
         paths.append(_save(fig, outdir / f"compare_rms_{stem}.png"))
     return paths
