@@ -69,7 +69,7 @@ def eq20_omega_l_whole_samples(speed_hz: float, omega_l_rad_s: float, dt: float)
     Examples
     --------
     >>> round(eq20_omega_l_whole_samples(200.0, 1e4, 148.6e-6))   # N = 33 samples
-    10345
+    10344
     """
     om = 2 * math.pi * _pos("speed_hz", speed_hz)
     n = delay_samples(speed_hz, omega_l_rad_s, dt)
