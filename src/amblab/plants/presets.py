@@ -10,6 +10,7 @@ from ..errors import ConfigError, ScenarioError
 from ..systems import as_statespace
 from .base import Plant
 from .mbc500 import mbc500_plant
+from .rigid_rotor import rigid_rotor_plant, xu2017_params
 
 __all__ = ["PLANT_PRESETS", "custom_plant"]
 
@@ -66,5 +67,22 @@ def custom_plant(table: dict) -> Plant:
                           inputs=[f"u{n}" for n in names], input_units=iu)
 
 
+def _xu2017(table: dict) -> Plant:
+    """Xu, Chen & Liu (2017) Table 1 rotor; ``amplifier_gain_scale`` and
+    ``amplifier_bandwidth_scale`` (default 1) scale ``k_w`` and ``omega_w`` of the simulated
+    amplifiers (the controllers keep the nominal values: a parameter mismatch)."""
+    _keys(table, {"preset", "amplifier_gain_scale", "amplifier_bandwidth_scale"}, "plant")
+    p = xu2017_params()
+    scale = {}
+    for key, fld in (("amplifier_gain_scale", "k_w_a_per_v"),
+                     ("amplifier_bandwidth_scale", "omega_w_rad_s")):
+        v = table.get(key, 1.0)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not 0.1 <= v <= 10:
+            raise ScenarioError(f"plant.{key}", v, "a factor in [0.1, 10]")
+        scale[fld] = getattr(p, fld) * float(v)
+    return rigid_rotor_plant(p.replace(**scale))
+
+
 #: preset name -> function(scenario [plant] table) -> Plant
-PLANT_PRESETS: dict[str, Callable[[dict], Plant]] = {"mbc500": _mbc500, "custom": custom_plant}
+PLANT_PRESETS: dict[str, Callable[[dict], Plant]] = {"mbc500": _mbc500, "custom": custom_plant,
+                                                   "xu2017": _xu2017}

@@ -259,20 +259,28 @@ def rigid_rotor_ss(p: RigidRotorParams, speed_hz: float = 0.0, *,
     return control.ss(a, b, c, d, 0)
 
 
-def rigid_rotor_plant(p: RigidRotorParams | None = None) -> Plant:
+def rigid_rotor_plant(p: RigidRotorParams | None = None, name: str = "xu2017") -> Plant:
     """Speed-dependent :class:`~amblab.plants.Plant` of :func:`rigid_rotor_ss` (amplifiers in).
 
-    Measured outputs: the four sensors [V] and the four amplifier output currents [A]
-    (Hall sensors, needed by the repetitive controller); the transmitted force and torque
-    follow as outputs 8-11 (named in :data:`PERFORMANCE`).
+    Measured outputs: the four sensors ``s_ax .. s_by`` [V] and the four amplifier output
+    currents ``i_ax .. i_by`` [A] (Hall sensors, read by the repetitive controller).
+    Performance outputs (signal ``z``): transmitted ``fx, fy`` [N] and ``palpha, pbeta``
+    [N m] (Eq. 21-23). Disturbance inputs: generalized imbalance forces ``Fx, Pbeta, Fy,
+    mPalpha`` (``-P_alpha``) [N, N m] and amplifier output noise ``n_ax .. n_by`` [A].
+
+    Examples
+    --------
+    >>> plant = rigid_rotor_plant()
+    >>> plant.outputs[:5], plant.performance
+    (['s_ax', 's_bx', 's_ay', 's_by', 'i_ax'], ['fx', 'fy', 'palpha', 'pbeta'])
     """
     p = xu2017_params() if p is None else p
     return Plant(
-        "xu2017", SENSORS + [f"i_{s}" for s in STATORS] + PERFORMANCE,
-        ["V"] * 4 + ["A"] * 4 + ["N", "N", "N m", "N m"],
+        name, SENSORS + [f"i_{s}" for s in STATORS], ["V"] * 4 + ["A"] * 4,
         [f"v_{s}" for s in STATORS], ["V"] * 4, 8, GEN_FORCES + [f"n_{s}" for s in STATORS],
         True, lambda speed_hz: rigid_rotor_ss(p, speed_hz),
-        disturbance_units=["N", "N m", "N", "N m"] + ["A"] * 4)
+        disturbance_units=["N", "N m", "N", "N m"] + ["A"] * 4,
+        performance=list(PERFORMANCE), performance_units=["N", "N", "N m", "N m"])
 
 
 # ---------------------------------------------------------------------------- complex form

@@ -13,8 +13,10 @@ from collections.abc import Callable
 
 from .context import COMMON_PLUGIN_KEYS, INJECT_POINTS, PluginContext
 from .lti import lti_plugin
+from .xu2017 import xu_gnf_plugin, xu_rc_plugin
 
 __all__ = ["PLUGINS", "PluginContext", "COMMON_PLUGIN_KEYS", "INJECT_POINTS", "lti_plugin"]
 
 #: plug-in type -> builder function (see the module docstring)
-PLUGINS: dict[str, Callable] = {"lti": lti_plugin}
+PLUGINS: dict[str, Callable] = {"lti": lti_plugin, "xu_gnf": xu_gnf_plugin,
+                                "xu_rc": xu_rc_plugin}

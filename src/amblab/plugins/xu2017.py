@@ -26,7 +26,8 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
-from ..errors import ConfigError
+from ..analysis.tables import TABLES
+from ..errors import ConfigError, ScenarioError
 from ..plants.rigid_rotor import (
     RigidRotorParams,
     current_to_stator,
@@ -40,9 +41,16 @@ from ..plants.rigid_rotor import (
 from ..sim import LoopBuilder, Program
 from ..stabilizers.cross_feedback import CrossFeedbackGains, design_cross_feedback, xu2017_gains
 from .gnf import feedforward_gains
-from .repetitive import RCDesign, design_rc, rc_statespace
+from .repetitive import (
+    RCDesign,
+    design_rc,
+    eq20_delay_s,
+    eq20_omega_l_whole_samples,
+    rc_statespace,
+)
 
-__all__ = ["XuConfig", "XuLoop", "build_xu_loop", "xu2017_config"]
+__all__ = ["XuConfig", "XuLoop", "build_xu_loop", "xu2017_config", "xu_gnf_plugin",
+           "xu_rc_plugin", "xu_force_table", "PAPER_DB"]
 
 
 @dataclass
@@ -112,10 +120,14 @@ class XuConfig:
         return int(round(self.duration_s / self.dt_s))
 
 
-def xu2017_config(**override) -> XuConfig:
+def xu2017_config(*, fix: bool = False, **override) -> XuConfig:
     """Table 1 as an :class:`XuConfig` (the paper's gains, imbalance, runout and noise).
 
-    ``xi_rad_s`` defaults to 100 rad/s (see :mod:`amblab.plugins.gnf` on ``xi_m``).
+    ``xi_rad_s`` defaults to 100 rad/s (see :mod:`amblab.plugins.gnf` on ``xi_m``). With
+    ``fix=False`` the RC is as printed (``k_omega`` at Eq. 17's bound, ``omega_L = 1e4``,
+    no high-pass: it fails certification); ``fix=True`` gives the example's design
+    (harmonic high-pass FIR of 24 half-taps, ``k_omega = 0.12``, ``omega_L`` retuned for a
+    whole-sample Eq. 20).
     """
     d = xu2017_data()
     p = xu2017_params()
@@ -129,6 +141,10 @@ def xu2017_config(**override) -> XuConfig:
         "runout": {3: tuple(ro["order3"]), 5: tuple(ro["order5"])},
         "noise_std_a": d["noise"]["current_std_a"],
     }
+    if fix:
+        cfg.update(fir_half=FIR_HALF_DEFAULT, k_omega=K_OMEGA_DEFAULT,
+                   omega_l_rad_s=eq20_omega_l_whole_samples(
+                       cfg["speed_hz"], m["omega_l_rad_s"], cfg["dt_s"]))
     cfg.update(override)
     return XuConfig(**cfg)
 
@@ -248,3 +264,171 @@ def _exo(cfg: XuConfig, theta: np.ndarray, speed: np.ndarray, n: int) -> dict:
     if cfg.runout:
         exo["d_sens"][:] = runout_signals(theta, cfg.runout)
     return exo
+
+
+# ------------------------------------------------------------------- scenario plug-ins
+#: printed results of Sect. 4 (simulation, Figs. 8-9) [dB]
+PAPER_DB = {"fx": {"before": [41.7, 17.8, 13.1], "after": [8.6, 6.7, 5.4]},
+            "palpha": {"before": [5.4, -5.8, -5.6], "after": [-14.2, -13.1, -13.5]}}
+
+#: default of the RC lead parameter: below Eq. 17's bound (0.268 at 200 Hz, m_max = 5), for
+#: more lead gain at 3x-5x (Table 1 does not give k_omega; see notes/issue4.md)
+K_OMEGA_DEFAULT = 0.12
+#: half length of the harmonic high-pass FIR of the fix (samples)
+FIR_HALF_DEFAULT = 24
+
+
+def _num(table: dict, key: str, fld: str, default, lo=0.0, integer=False):
+    v = table.get(key, default)
+    ok = not isinstance(v, bool) and isinstance(v, int if integer else int | float)
+    if not ok or not math.isfinite(v) or v <= lo:
+        raise ScenarioError(f"{fld}.{key}", v, f"a{'n integer' if integer else ' number'} > {lo}")
+    return v
+
+
+def _extra(table: dict, allowed: set[str], fld: str) -> None:
+    extra = sorted(set(table) - allowed)
+    if extra:
+        raise ScenarioError(f"{fld}.{extra[0]}", table[extra[0]], f"one of {sorted(allowed)}")
+
+
+def _check_plant(ctx, fld: str) -> None:
+    if ctx.plant.outputs[:4] != ["s_ax", "s_bx", "s_ay", "s_by"] or len(ctx.plant.inputs) != 4:
+        raise ScenarioError(f"{fld}.type", "Xu (2017) plug-in",
+                            'a 4-DOF rigid-rotor plant (preset "xu2017": sensors then currents)')
+
+
+def xu_gnf_plugin(b: LoopBuilder, table: dict, fld: str, ctx) -> str:
+    """``[[plugin]] type = "xu_gnf"``: closed-loop GNF on the four sensor errors (Eq. 8-11).
+
+    Injected at the error (``u = C1(e - y_f)``: the stabilizer sees ``G_nf e``). Key
+    ``xi_rad_s`` (default 100 rad/s). The synchronous estimate is the signal
+    ``plugin<i>_yf`` [V], read by ``xu_rc``.
+    """
+    _extra(table, {"xi_rad_s"}, fld)
+    _check_plant(ctx, fld)
+    if ctx.inject != "error":
+        raise ScenarioError(f"{fld}.inject", ctx.inject, '"error" (the GNF notches the '
+                            "stabilizer's input)")
+    xi = float(_num(table, "xi_rad_s", fld, 100.0))
+    name = f"plugin{ctx.index}"
+    try:
+        b.gnf(f"{name}_gnf", f"{ctx.error}[0:4]", f"{name}_yf", xi)
+    except ConfigError as exc:
+        raise ScenarioError(f"{fld}.xi_rad_s", xi, exc.allowed) from None
+    k = np.zeros((ctx.output_width, 4))
+    k[:4, :4] = -np.eye(4)
+    b.gain(f"{name}_w", k, f"{name}_yf", f"{name}_raw")
+    ctx.reports["gnf"] = {"xi_rad_s": xi, "identification_time_constant_s": 2.0 / xi,
+                          "xi_m_printed": xu2017_data()["method"]["xi_m"],
+                          "xi_m_printed_times_dt": xu2017_data()["method"]["xi_m"] * ctx.dt_s}
+    return f"{name}_raw"
+
+
+def xu_rc_plugin(b: LoopBuilder, table: dict, fld: str, ctx) -> str:
+    """``[[plugin]] type = "xu_rc"``: feed-forward reference (Eq. 14) + plug-in RC (Figs. 5-6).
+
+    Injected at the control (``inject = "control"``). Keys: ``gnf`` (index of the
+    ``xu_gnf`` plug-in, required), ``k_cr``, ``k_co`` [V/A] (Table 1), ``omega_l_rad_s``
+    (Table 1, retuned so that Eq. 20 is a whole number of samples unless
+    ``tune_omega_l = false``), ``k_omega`` (default 0.12), ``m_max`` (5), ``speed_hz``
+    (design speed; default the run's mean speed), ``fix``: ``"harmonic_highpass"``
+    (default: the documented fix) or ``"none"`` (as printed: fails certification),
+    ``fir_half`` (24 samples), ``q`` (1). The design uses the nominal Table 1 plant, not the
+    simulated one. The RC's input is switched on with the GNF plug-in.
+    """
+    _extra(table, {"gnf", "k_cr", "k_co", "omega_l_rad_s", "tune_omega_l", "k_omega", "m_max",
+                   "speed_hz", "fix", "fir_half", "q"}, fld)
+    _check_plant(ctx, fld)
+    if ctx.inject != "control":
+        raise ScenarioError(f"{fld}.inject", ctx.inject, '"control" (the RC adds a command '
+                            "after the stabilizer)")
+    g = table.get("gnf")
+    gate = next((s for s in b.specs if s.name == f"gate:w{g}"), None)
+    src = next((s for s in b.specs if s.name == f"plugin{g}_gnf"), None)
+    if isinstance(g, bool) or not isinstance(g, int) or gate is None or src is None:
+        raise ScenarioError(f"{fld}.gnf", g, "the index of an earlier xu_gnf plug-in")
+    d = xu2017_data()["method"]
+    fix = table.get("fix", "harmonic_highpass")
+    if fix not in ("harmonic_highpass", "none"):
+        raise ScenarioError(f"{fld}.fix", fix, '"harmonic_highpass" or "none" (as printed)')
+    speed = float(table.get("speed_hz", float(np.mean(ctx.speed_hz))))
+    if not (math.isfinite(speed) and speed > 0):
+        raise ScenarioError(f"{fld}.speed_hz", speed, "a design speed > 0 [Hz]")
+    wl = float(_num(table, "omega_l_rad_s", fld, d["omega_l_rad_s"]))
+    tune = table.get("tune_omega_l", True)
+    if not isinstance(tune, bool):
+        raise ScenarioError(f"{fld}.tune_omega_l", tune, "true or false")
+    p = xu2017_params()
+    try:
+        if tune:
+            wl = eq20_omega_l_whole_samples(speed, wl, ctx.dt_s)
+        kw = dict(m_max=int(_num(table, "m_max", fld, d["m_max"], integer=True)),
+                  k_omega=float(_num(table, "k_omega", fld, K_OMEGA_DEFAULT)),
+                  q=float(_num(table, "q", fld, 1.0)),
+                  fir_half=(int(_num(table, "fir_half", fld, FIR_HALF_DEFAULT, integer=True))
+                            if fix != "none" else 0))
+        rct = design_rc(float(_num(table, "k_cr", fld, d["k_cr"])), speed, p.omega_w_rad_s,
+                        wl, ctx.dt_s, **kw)
+        rco = design_rc(float(_num(table, "k_co", fld, d["k_co"])), speed, p.omega_w_rad_s,
+                        wl, ctx.dt_s, **kw)
+    except ConfigError as exc:
+        raise ScenarioError(f"{fld}.{exc.field}", exc.value, exc.allowed) from None
+    name = f"plugin{ctx.index}"
+    t_in, t_out = stator_to_current(), current_to_stator()
+    crf, cof = feedforward_gains(p)
+    b.gain(f"{name}_ff", t_out @ np.diag([crf, cof, crf, cof]) @ t_in, f"plugin{g}_yf",
+           f"{name}_iref")
+    # e = -ym: e[4:8] = -i (measured currents), so i_ref - i = i_ref + e[4:8]
+    b.sum(f"{name}_erc", [(f"{name}_iref", 1.0), (f"{ctx.error}[4:8]", 1.0)])
+    b.gate(f"{name}_erc_on", f"{name}_erc", t_on_s=gate.data["t_on"])
+    st, so = rc_statespace(rct), rc_statespace(rco)
+    gen = control.append(st, so, st, so)
+    rc4 = control.ss(gen.A, gen.B @ t_in, t_out @ gen.C, t_out @ gen.D @ t_in, ctx.dt_s)
+    b.lti(f"{name}_rc", rc4, u=f"{name}_erc_on", y=f"{name}_raw")
+    ctx.reports["rc"] = {"translation": rct.to_dict(), "tilt": rco.to_dict(), "fix": fix,
+                         "omega_l_rad_s": wl, "eq20_delay_s": eq20_delay_s(speed, wl),
+                         "c_rf_a_per_v": crf, "c_of_a_per_v": cof, "design_speed_hz": speed}
+    return f"{name}_raw"
+
+
+def xu_force_table(results) -> dict:
+    """Post-run table ``xu2017_force_db``: ``f_x`` and ``p_alpha`` at 1x, 3x, 5x per window.
+
+    Harmonic amplitudes by least squares on the rotor angle over the window's whole
+    revolutions (:meth:`Results.window_span`), in dB re 1 N and 1 N m
+    (``20 log10(A)``, ``A`` the amplitude of ``A cos(n theta + phi)``), beside the paper's
+    printed simulation values (an FFT in dB; the paper does not state its scaling).
+    """
+    from ..analysis.harmonics import harmonics
+
+    if "z" not in results.signals:
+        return {"note": 'record "z" (the transmitted force/torque) for this table'}
+    chans = results.channels["z"]
+    orders = [1, 3, 5]
+    out: dict = {"orders": orders, "db_ref": {"fx": "1 N", "palpha": "1 N m"},
+                 "method": "least squares on the rotor angle over whole revolutions",
+                 "paper": PAPER_DB, "windows": {}}
+    for w in results.windows:
+        span, reason = results.window_span(w)
+        if reason is not None:
+            out["windows"][w.name] = {"note": reason}
+            continue
+        th = results.theta_rad[span]
+        entry = {"revolutions": float((th[-1] - th[0] + (th[1] - th[0])) / (2 * math.pi)),
+                 "n_samples": int(th.size)}
+        for ch in ("fx", "palpha"):
+            x = results.signals["z"][span, chans.index(ch)]
+            c = harmonics(x, th, orders)
+            entry[ch] = [float(20 * np.log10(max(abs(v), 1e-15))) for v in c]
+        out["windows"][w.name] = entry
+    names = list(out["windows"])
+    if {"before", "after"} <= set(names) and "fx" in out["windows"]["after"]:
+        out["suppression_db"] = {ch: [a - b for a, b in zip(out["windows"]["before"][ch],
+                                                             out["windows"]["after"][ch],
+                                                             strict=True)]
+                                 for ch in ("fx", "palpha")}
+    return out
+
+
+TABLES["xu2017_force_db"] = xu_force_table

@@ -211,14 +211,14 @@ class CrossFeedbackDesign:
     Attributes
     ----------
     gains : CrossFeedbackGains
-    speed_hz : float
-        Speed the cross feedback is evaluated at [Hz].
+    speed_hz : float or None
+        Speed the cross feedback is evaluated at [Hz] (None: speed-scheduled).
     dt_s : float
     controller : control.StateSpace
     """
 
     gains: CrossFeedbackGains
-    speed_hz: float
+    speed_hz: float | None
     dt_s: float
     controller: control.StateSpace
 
@@ -230,29 +230,37 @@ class CrossFeedbackDesign:
 def cross_feedback_stabilizer(table: dict, plant, dt: float):
     """``[stabilizer] type = "cross_feedback"``: Eq. 4 with Table 1 defaults.
 
-    Keys: ``speed_hz`` (required: the speed the cross feedback is evaluated at [Hz]) and any
-    field of :class:`CrossFeedbackGains` to override Table 1. The controller reads the first
-    four plant outputs (the sensors) and ignores the others (currents, forces).
+    Keys: any field of :class:`CrossFeedbackGains` to override Table 1, and optionally
+    ``speed_hz``: the speed [Hz] the cross feedback is evaluated at. Without it the
+    stabilizer is speed-scheduled (the runner tabulates ``C1(speed)`` and interpolates in
+    the measured speed: the cross feedback is linear in ``Omega``, so the interpolation is
+    exact). The controller reads the first four plant outputs (the sensors) and ignores the
+    others (currents).
     """
     allowed = {"type", "speed_hz"} | set(CrossFeedbackGains.__dataclass_fields__)
     extra = sorted(set(table) - allowed)
     if extra:
         raise ScenarioError(f"stabilizer.{extra[0]}", table[extra[0]], f"one of {sorted(allowed)}")
-    if "speed_hz" not in table:
-        raise ScenarioError("stabilizer.speed_hz", None,
-                            "the speed [Hz] the cross feedback is evaluated at")
     over = {k: v for k, v in table.items() if k not in ("type", "speed_hz")}
-    try:
-        gains = xu2017_gains(**over)
-        c4 = design_cross_feedback(gains, table["speed_hz"], dt)
-    except ConfigError as exc:
-        raise ScenarioError(exc.field if exc.field.startswith("stabilizer") else
-                            f"stabilizer.{exc.field}", exc.value, exc.allowed) from None
     ny, nu = len(plant.outputs), len(plant.inputs)
     if nu != 4 or ny < 4:
         raise ScenarioError("stabilizer.type", "cross_feedback",
                             "a 4-DOF rigid-rotor plant (4 control inputs, sensors first)")
-    b = np.hstack([c4.B, np.zeros((c4.nstates, ny - 4))])
-    d = np.hstack([c4.D, np.zeros((4, ny - 4))])
-    c1 = control.ss(c4.A, b, c4.C, d, dt)
-    return CrossFeedbackDesign(gains, float(table["speed_hz"]), dt, c4), c1
+    try:
+        gains = xu2017_gains(**over)
+    except ConfigError as exc:
+        raise ScenarioError(exc.field, exc.value, exc.allowed) from None
+
+    def c1_at(speed_hz: float) -> control.StateSpace:
+        c4 = design_cross_feedback(gains, speed_hz, dt)
+        b = np.hstack([c4.B, np.zeros((c4.nstates, ny - 4))])
+        d = np.hstack([c4.D, np.zeros((4, ny - 4))])
+        return control.ss(c4.A, b, c4.C, d, dt)
+
+    if "speed_hz" in table:
+        try:
+            c1 = c1_at(table["speed_hz"])
+        except ConfigError as exc:
+            raise ScenarioError("stabilizer.speed_hz", exc.value, exc.allowed) from None
+        return CrossFeedbackDesign(gains, float(table["speed_hz"]), dt, c1), c1
+    return CrossFeedbackDesign(gains, None, dt, c1_at(0.0)), c1_at

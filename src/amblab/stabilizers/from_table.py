@@ -18,6 +18,7 @@ import numpy as np
 from ..errors import ConfigError, ScenarioError
 from ..plants.base import Plant
 from ..sim.program import block_components
+from .cross_feedback import cross_feedback_stabilizer
 from .lqgi import MBC500_LQGI_WEIGHTS, design_lqgi
 from .mimo import block_diagonal
 from .pid import design_pid
@@ -171,4 +172,5 @@ def _check_given(sys, plant: Plant, dt: float) -> control.StateSpace:
 
 #: stabilizer type -> function(table, plant, dt) -> (design, controller); the controller is a
 #: discrete StateSpace, or a callable speed_hz -> StateSpace for a speed-scheduled one
-STABILIZERS: dict[str, Callable] = {"lqgi": _lqgi, "pid": _pid, "given": _given}
+STABILIZERS: dict[str, Callable] = {"lqgi": _lqgi, "pid": _pid, "given": _given,
+                                   "cross_feedback": cross_feedback_stabilizer}
