@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import ConfigError
 
-__all__ = ["RegenerationSpectrum", "regeneration_spectrum"]
+__all__ = ["RegenerationSpectrum", "regeneration_spectrum", "eq15_sensitivity"]
 
 
 @dataclass
@@ -99,3 +99,46 @@ def regeneration_spectrum(h_open: control.StateSpace, q_of_z, cb_of_z, f_hz) -> 
         rho[k] = np.linalg.norm(g, 2)
         spec[k] = np.max(np.abs(np.linalg.eigvals(g)))
     return RegenerationSpectrum(f, rho, spec)
+
+
+def eq15_sensitivity(p, gains, rc, speed_hz: float, f_hz: float, *,
+                     tilt: bool = False) -> complex:
+    """Eq. 15 as printed (continuous time): ``M_r`` or ``M_o`` at a signed frequency [Hz].
+
+    ``M = (1 - F_L e^{-T_p s}) / (1 - (1 - C_b G_w / (1 + C_f G_w)) F_L e^{-T_p s})`` with
+    ``C_fr = 2 k_i k_s C_t G / (1 - 2 k_x G)``, ``G = 1 / (m s^2)`` and
+    ``C_fo = 2 k_i k_s l_m l_s C_sc H / (1 - 2 k_x l_m^2 H)``,
+    ``H = 1 / (J_r s^2 - j J_z Omega s)``; ``T_p = N dt`` and ``F_L`` continuous with
+    ``rc.q``. The GNF notch in front of ``C_t`` is ignored (as in the paper).
+
+    Parameters
+    ----------
+    p : RigidRotorParams
+    gains : CrossFeedbackGains
+    rc : RCDesign
+    speed_hz : float
+        Rotor speed [Hz].
+    f_hz : float
+        Signed frequency [Hz] (> 0 forward whirl for the tilt).
+    tilt : bool
+        ``M_o`` (complex tilt form) instead of ``M_r``.
+    """
+    import math
+
+    from ..stabilizers.cross_feedback import cross_feedback_continuous
+
+    s = 2j * math.pi * f_hz
+    om = 2 * math.pi * speed_hz
+    ct, csc = cross_feedback_continuous(gains, speed_hz)
+    gw = p.k_w_a_per_v * p.omega_w_rad_s / (s + p.omega_w_rad_s)
+    fl = rc.q * rc.omega_l_rad_s / (s + rc.omega_l_rad_s)
+    cb = rc.k_c * (s + rc.omega_w_rad_s) / (rc.k_omega * s + rc.omega_w_rad_s)
+    if tilt:
+        hh = 1.0 / (p.j_r_kg_m2 * s * s - 1j * p.j_z_kg_m2 * om * s)
+        cf = (2 * p.k_i_n_per_a * p.k_s_v_per_m * p.l_m_m * p.l_s_m * csc(s) * hh
+              / (1 - 2 * p.k_x_n_per_m * p.l_m_m**2 * hh))
+    else:
+        gg = 1.0 / (p.m_kg * s * s)
+        cf = 2 * p.k_i_n_per_a * p.k_s_v_per_m * ct(s) * gg / (1 - 2 * p.k_x_n_per_m * gg)
+    fe = fl * np.exp(-s * rc.n_delay * rc.dt_s)
+    return complex((1 - fe) / (1 - (1 - cb * gw / (1 + cf * gw)) * fe))

@@ -15,8 +15,11 @@ sampled form of Eq. 8).
 ``xi_m``: Table 1 prints ``2e6``. As a bandwidth in rad/s (the only reading of Eq. 10-11) it
 is impossible at 148.6 us: ``xi dt = 297`` makes the sampled internal loop unstable, and in
 continuous time the slow pole ``Omega^2 / xi`` of Eq. 11 would take ``2e6 / (2 pi 200)^2 =
-1.3 s`` to identify. :func:`xi_candidates` lists what the printed number could be and
-the example uses a bandwidth chosen for a stable, fast identification (see notes/issue4.md).
+1.3 s`` to identify. Decision: the printed number is the gain of the DSP's running *sums*
+(Eq. 8 with ``sum`` for ``integral``, no ``dt``), so the bandwidth is ``xi_m dt`` = 297
+rad/s at 148.6 us (identification time constant ``2 / xi`` = 6.7 ms); the loop is certified
+stable with it and for 10..1000 rad/s, unstable at 3000 rad/s (notes/issue4.md).
+:func:`xi_candidates` lists the readings.
 """
 
 from __future__ import annotations

@@ -50,7 +50,7 @@ from .repetitive import (
 )
 
 __all__ = ["XuConfig", "XuLoop", "build_xu_loop", "xu2017_config", "xu_gnf_plugin",
-           "xu_rc_plugin", "xu_force_table", "PAPER_DB"]
+           "xu_rc_plugin", "xu_force_table", "PAPER_DB", "rc_open_loop", "rc_sensitivity_exact"]
 
 
 @dataclass
@@ -123,7 +123,8 @@ class XuConfig:
 def xu2017_config(*, fix: bool = False, **override) -> XuConfig:
     """Table 1 as an :class:`XuConfig` (the paper's gains, imbalance, runout and noise).
 
-    ``xi_rad_s`` defaults to 100 rad/s (see :mod:`amblab.plugins.gnf` on ``xi_m``). With
+    ``xi_rad_s`` defaults to ``xi_m dt`` = 297 rad/s (Table 1's ``xi_m`` read as the gain
+    of a sum without ``dt``, see :mod:`amblab.plugins.gnf`). With
     ``fix=False`` the RC is as printed (``k_omega`` at Eq. 17's bound, ``omega_L = 1e4``,
     no high-pass: it fails certification); ``fix=True`` gives the example's design
     (harmonic high-pass FIR of 24 half-taps, ``k_omega = 0.12``, ``omega_L`` retuned for a
@@ -136,6 +137,7 @@ def xu2017_config(*, fix: bool = False, **override) -> XuConfig:
         "params": p, "design_params": p, "gains": xu2017_gains(),
         "speed_hz": d["source"]["nominal_speed_hz"], "dt_s": d["source"]["sample_period_s"],
         "duration_s": 2.0, "method_on_s": 0.5, "k_cr": m["k_cr"], "k_co": m["k_co"],
+        "xi_rad_s": m["xi_m"] * d["source"]["sample_period_s"],
         "omega_l_rad_s": m["omega_l_rad_s"], "m_max": m["m_max"],
         "imbalance": (im["epsilon_m"], im["chi_rad"], im["sigma_rad"], im["delta_rad"]),
         "runout": {3: tuple(ro["order3"]), 5: tuple(ro["order5"])},
@@ -302,7 +304,8 @@ def xu_gnf_plugin(b: LoopBuilder, table: dict, fld: str, ctx) -> str:
     """``[[plugin]] type = "xu_gnf"``: closed-loop GNF on the four sensor errors (Eq. 8-11).
 
     Injected at the error (``u = C1(e - y_f)``: the stabilizer sees ``G_nf e``). Key
-    ``xi_rad_s`` (default 100 rad/s). The synchronous estimate is the signal
+    ``xi_rad_s`` (default ``xi_m dt``: Table 1's ``2e6`` read as the gain of a sum without
+    ``dt``, 297 rad/s at 148.6 us). The synchronous estimate is the signal
     ``plugin<i>_yf`` [V], read by ``xu_rc``.
     """
     _extra(table, {"xi_rad_s"}, fld)
@@ -310,7 +313,7 @@ def xu_gnf_plugin(b: LoopBuilder, table: dict, fld: str, ctx) -> str:
     if ctx.inject != "error":
         raise ScenarioError(f"{fld}.inject", ctx.inject, '"error" (the GNF notches the '
                             "stabilizer's input)")
-    xi = float(_num(table, "xi_rad_s", fld, 100.0))
+    xi = float(_num(table, "xi_rad_s", fld, xu2017_data()["method"]["xi_m"] * ctx.dt_s))
     name = f"plugin{ctx.index}"
     try:
         b.gnf(f"{name}_gnf", f"{ctx.error}[0:4]", f"{name}_yf", xi)
@@ -432,3 +435,69 @@ def xu_force_table(results) -> dict:
 
 
 TABLES["xu2017_force_db"] = xu_force_table
+
+
+# ------------------------------------------------------------------- RC loop analysis
+def rc_open_loop(cfg: XuConfig, speed_hz: float | None = None):
+    """The loop opened at the RC, at a frozen speed, through python-control.
+
+    Returns
+    -------
+    h : control.StateSpace
+        Discrete ``H(z)``: generalized RC command ``[v_x, v_beta, v_y, -v_alpha]`` [V] ->
+        generalized current error ``i_ref - i`` [A], every other loop closed (stabilizer
+        with the GNF notch, feed-forward reference), assembled by
+        :func:`amblab.sim.lti.assemble_lti` from the engine program.
+    q_of_z, cb_of_z : callable
+        ``z -> (4, 4)`` diagonal ``Q(z) z^{K}`` (the FIR's bulk delay moved to the memory
+        delay) and ``C_b(z)``.
+    n_mem : int
+        Delay of the memory ``N - K`` [samples] (``Q z^-n_mem`` is the RC's loop filter).
+    """
+    from ..sim.lti import assemble_lti
+    from .repetitive import _parts
+
+    sp = cfg.speed_hz if speed_hz is None else float(speed_hz)
+    loop = build_xu_loop(cfg, rc_open=True)
+    full = assemble_lti(loop.program, sp, outputs=["e_rc_g"], t_s=cfg.duration_s)
+    cols = slice(12, 16)             # exogenous order: d_in (8), d_sens (4), v_ext (4)
+    h = control.ss(full.A, full.B[:, cols], full.C, full.D[:, cols], full.dt)
+    rct, rco = loop.rc
+    (qt, cbt), (qo, cbo) = _parts(rct), _parts(rco)
+
+    def q_of_z(z):
+        a, b = complex(qt(z)), complex(qo(z))
+        return np.diag([a, b, a, b])
+
+    def cb_of_z(z):
+        a, b = complex(cbt(z)), complex(cbo(z))
+        return np.diag([a, b, a, b])
+
+    return h, q_of_z, cb_of_z, rct.n_delay - rct.fir_half
+
+
+def rc_sensitivity_exact(cfg: XuConfig, orders=(1, 3, 5)) -> dict[str, list[float]]:
+    """``|M|`` [dB] of the implemented loop at harmonics, per generalized channel kind.
+
+    ``M = (I - G (I + H C_b))^-1 (I - G)``, ``G = Q z^-N`` on the unit circle at
+    ``k * speed``; translation from the ``x`` channel, tilt from the complex form of the
+    ``(beta, -alpha)`` pair at the harmonic's whirl (forward for 1x, 5x; backward for 3x).
+    """
+    h, q, cb, n = rc_open_loop(cfg)
+    out: dict[str, list[float]] = {"translation": [], "tilt": []}
+    # (alpha, beta) from generalized (q1 = beta, q3 = -alpha)
+    for k in orders:
+        whirl = -1 if k % 4 == 3 else 1
+        z = np.exp(2j * np.pi * k * cfg.speed_hz * cfg.dt_s)
+        hz = h.C @ np.linalg.solve(z * np.eye(h.nstates) - h.A, h.B) + h.D
+        g = q(z) * z ** (-n)
+        m = np.linalg.solve(np.eye(4) - g @ (np.eye(4) + hz @ cb(z)), np.eye(4) - g)
+        out["translation"].append(float(20 * np.log10(abs(m[0, 0]))))
+        # tilt pair in (alpha, beta): alpha = -q3, beta = q1
+        t = np.array([[0.0, -1.0], [1.0, 0.0]])       # (alpha, beta) = t @ (q1, q3)
+        mab = t @ m[np.ix_([1, 3], [1, 3])] @ t.T
+        if whirl < 0:
+            mab = mab.conj()   # M(e^{-jw}) = conj M(e^{jw}) for the backward component
+        gc = np.array([1.0, 1j]) @ mab @ np.array([0.5, -0.5j])
+        out["tilt"].append(float(20 * np.log10(abs(gc))))
+    return out

@@ -1,0 +1,95 @@
+"""The xu-2017 example end to end (runner, plug-ins, variants, post-run table): the issue's
+acceptance numbers, the 'before' level against an independent python-control model, whole
+revolutions at 148.6 us, and the printed design refused before simulation."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from amblab.analysis.harmonics import harmonics
+from amblab.errors import ScenarioError, UnstableDesignError
+from amblab.runner import build_loop, run
+from amblab.scenario import example_text, load_scenario
+from amblab.sim.lti import assemble_lti
+
+TEXT = example_text("xu-2017")
+
+
+@pytest.fixture(scope="module")
+def res():
+    return run(TEXT)
+
+
+def _supp(r):
+    return r.tables["xu2017_force_db"]["suppression_db"]
+
+
+def test_suppression_with_the_papers_gains(res):
+    s = _supp(res)
+    assert s["fx"][0] >= 30.0 and s["fx"][1] >= 8.0           # paper (sim.): 33.1, 11.1 dB
+    assert s["palpha"][0] >= 17.0 and s["palpha"][1] >= 5.0   # paper (sim.): 19.6, 7.3 dB
+    assert s["fx"][2] > 0.0                                    # 5x: some, limited by F_L
+
+
+def test_insensitive_to_amplifier_gain_and_bandwidth(res):
+    assert len(res.variants) == 4
+    for name, r in res.variants.items():
+        assert _supp(r)["fx"][0] >= 27.0, name
+        assert max(r.meta["certificate"]["spectral_radius"]) < 1.0, name
+        assert max(r.meta["certificate"]["spectral_radius_before_switch_on"]) < 1.0, name
+
+
+def test_windows_hold_whole_revolutions_at_148_6_us(res):
+    dt = 148.6e-6
+    assert not float(1 / (200.0 * dt)).is_integer()            # 33.65 samples a revolution
+    for name, w in res.tables["xu2017_force_db"]["windows"].items():
+        revs = w["revolutions"]
+        # short of a whole number by less than one sample step
+        assert 0 <= math.ceil(revs) - revs < 200.0 * dt + 1e-9, name
+        assert round(revs) >= 59
+
+
+def test_before_level_matches_the_python_control_loop(res):
+    # stabilizer-only loop at 200 Hz assembled with python-control (gates off), driven by the
+    # static imbalance force: steady-state f_x amplitude at 1x
+    loop = build_loop(load_scenario(TEXT))
+    sys = assemble_lti(loop.program, 200.0, outputs=["z"], t_s=0.0)
+    om = 2 * math.pi * 200.0
+    z = np.exp(1j * om * loop.program.dt)
+    h = sys.C @ np.linalg.solve(z * np.eye(sys.nstates) - sys.A, sys.B) + sys.D
+    # exogenous order: d_out (8), d_sens (8), d_in (8: Fx, Pbeta, Fy, mPalpha, noise)
+    fx_in, fy_in = 16 + 0, 16 + 2
+    me = 57.0 * 5e-6
+    # forward force pair me om^2 (cos, sin)(theta + chi) -> phasors (1, -j) / 2 each
+    fx = (h[0, fx_in] * 1.0 + h[0, fy_in] * (-1j)) * me * om ** 2 * np.exp(1j * math.pi / 3)
+    want_db = 20 * np.log10(abs(fx))
+    got_db = res.tables["xu2017_force_db"]["windows"]["before"]["fx"][0]
+    assert got_db == pytest.approx(want_db, abs=0.1)
+    # the paper prints 41.7 dB: we do not reproduce it (see notes/issue4.md)
+    assert 3.0 < 41.7 - got_db < 4.5
+
+
+def test_printed_design_fails_certification_before_simulation():
+    text = TEXT.replace('fix = "harmonic_highpass"', 'fix = "none"')
+    text = re.sub(r"\[\[variant\]\][\s\S]*", "", text)
+    with pytest.raises(UnstableDesignError, match="spectral radius"):
+        run(text)
+
+
+def test_plugins_refuse_the_wrong_injection_point():
+    text = TEXT.replace('type = "xu_gnf"', 'type = "xu_gnf"\ninject = "control"')
+    with pytest.raises(ScenarioError, match="inject"):
+        build_loop(load_scenario(text))
+
+
+def test_transmitted_force_harmonics_from_recorded_signals(res):
+    # the table's 1x level equals a direct fit of the recorded z over the same window
+    w = next(w for w in res.windows if w.name == "after")
+    span, _ = res.window_span(w)
+    c = harmonics(res.signals["z"][span, 0], res.theta_rad[span], [1, 3, 5])
+    assert 20 * np.log10(abs(c[0])) == pytest.approx(
+        res.tables["xu2017_force_db"]["windows"]["after"]["fx"][0], abs=1e-9)
