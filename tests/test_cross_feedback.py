@@ -87,3 +87,35 @@ def test_table_stabilizer_is_scheduled_exactly_linear_in_speed():
     assert c1_at(100.0).ninputs == 8 and c1_at(100.0).noutputs == 4
     with pytest.raises(ScenarioError, match="stabilizer.k_q"):
         STABILIZERS["cross_feedback"]({"type": "cross_feedback", "k_q": 1.0}, plant, DT)
+
+
+@pytest.mark.parametrize("speed_hz", [0.0, 200.0])
+def test_eigenvector_whirl_classification_agrees_with_the_complex_form(speed_hz):
+    from amblab.analysis.gyro_modes import real_modes
+    from amblab.plants.rigid_rotor import rigid_rotor_ss
+    from amblab.stabilizers.cross_feedback import design_cross_feedback
+
+    a = real_modes(rigid_rotor_ss(P, speed_hz), design_cross_feedback(G, speed_hz, DT), DT)
+    b = closed_loop_modes(P, G, speed_hz, DT)
+    assert [m.subsystem for m in a] == [m.subsystem for m in b]
+    np.testing.assert_allclose([m.frequency_hz for m in a], [m.frequency_hz for m in b],
+                               rtol=1e-7)
+    np.testing.assert_allclose([m.damping for m in a], [m.damping for m in b], rtol=1e-7)
+
+
+def test_stabilizer_report_gives_nutation_and_precession_at_0_and_200_hz():
+    plant = rigid_rotor_plant()
+    design, _ = STABILIZERS["cross_feedback"]({"type": "cross_feedback"}, plant, DT)
+    rep = design.report()["closed_loop_modes"]
+    tilt = [m for m in closed_loop_modes(P, G, 200.0, DT) if m.subsystem == "tilt"]
+    nut = max(tilt, key=lambda m: m.frequency_hz)
+    prec = min((m for m in tilt if m.frequency_hz < 0), key=lambda m: m.damping)
+    assert rep["200 Hz"]["nutation"]["frequency_hz"] == pytest.approx(nut.frequency_hz, rel=1e-7)
+    assert rep["200 Hz"]["precession"]["damping"] == pytest.approx(prec.damping, rel=1e-7)
+    # precession near the gyroscopic estimate k_tilt / (J_z Omega) [rad/s]
+    k_tilt = (2 * P.l_m_m * P.l_s_m * P.k_i_n_per_a * P.k_s_v_per_m * P.k_w_a_per_v * G.k_p
+              - 2 * P.k_x_n_per_m * P.l_m_m ** 2)
+    est_hz = k_tilt / (P.j_z_kg_m2 * 2 * math.pi * 200.0) / (2 * math.pi)
+    assert abs(prec.frequency_hz) == pytest.approx(est_hz, rel=0.1)
+    assert rep["0 Hz"]["nutation"]["frequency_hz"] == pytest.approx(
+        -rep["0 Hz"]["precession"]["frequency_hz"], rel=1e-9)

@@ -27,7 +27,7 @@ from ..stabilizers.cross_feedback import (
 )
 
 __all__ = ["Mode", "real_closed_loop", "complex_closed_loop", "closed_loop_modes",
-           "complex_zoh", "complex_controller"]
+           "complex_zoh", "complex_controller", "real_modes", "modes_report"]
 
 
 @dataclass(frozen=True)
@@ -146,3 +146,69 @@ def closed_loop_modes(p: RigidRotorParams, g: CrossFeedbackGains, speed_hz: floa
                 modes.append(Mode(name, float(f), float(-s.real / abs(s)), complex(z)))
     modes.sort(key=lambda md: (md.subsystem, md.frequency_hz))
     return modes
+
+
+def real_modes(plant_ss: control.StateSpace, c1: control.StateSpace, dt: float,
+               max_hz: float | None = None) -> list[Mode]:
+    """Closed-loop modes of a real 4-DOF loop, classified from the eigenvectors.
+
+    An independent path to :func:`closed_loop_modes` that needs no complex model: the plant
+    (continuous, states ``[q (4), q' (4), ...]`` with ``q = [x, beta, y, -alpha]``, first 4
+    inputs the commands, first 4 outputs the sensors) is sampled by python-control, closed
+    with ``u = c1(-y)`` (``c1``'s first 4 inputs), and for each eigenvalue with ``Im s > 0``
+    the eigenvector's ``q`` part tells the subsystem (translation ``x, y`` or tilt) and the
+    whirl: forward when ``|v_x + j v_y| > |v_x - j v_y|`` (tilt: ``v_alpha, v_beta``).
+
+    Returns
+    -------
+    list of Mode
+        Signed frequencies (forward > 0), sorted like :func:`closed_loop_modes`.
+    """
+    max_hz = 0.5 / dt if max_hz is None else max_hz
+    n_u = 4
+    pd = control.sample_system(control.ss(plant_ss.A, plant_ss.B[:, :n_u], plant_ss.C[:n_u],
+                                          np.zeros((n_u, n_u))), dt, "zoh")
+    k = control.ss(c1.A, c1.B[:, :n_u], c1.C, c1.D[:, :n_u], dt)
+    loop = control.feedback(pd, k)
+    z, v = np.linalg.eig(loop.A)
+    modes = []
+    for zi, vi in zip(z, v.T, strict=True):
+        s = np.log(complex(zi)) / dt
+        f = s.imag / (2 * math.pi)
+        if not 0.5 <= f <= max_hz:
+            continue
+        q = vi[:4]
+        tr = (q[0], q[2])                 # x, y
+        ti = (-q[3], q[1])                # alpha, beta
+        e_tr, e_ti = abs(tr[0]) ** 2 + abs(tr[1]) ** 2, abs(ti[0]) ** 2 + abs(ti[1]) ** 2
+        name, (a, b) = ("translation", tr) if e_tr >= e_ti else ("tilt", ti)
+        twin = int(np.sum(np.abs(z - zi) < 1e-8 * max(1.0, abs(zi)))) > 1
+        if twin:
+            # repeated eigenvalue (no gyroscopic split): its eigenvectors are arbitrary
+            # combinations, the pair spans one forward and one backward whirl
+            done = [m for m in modes if abs(m.z - zi) < 1e-8 * max(1.0, abs(zi))]
+            sign = 1.0 if not done else -done[0].frequency_hz / abs(done[0].frequency_hz)
+        else:
+            sign = 1.0 if abs(a + 1j * b) >= abs(a - 1j * b) else -1.0
+        modes.append(Mode(name, float(sign * f), float(-s.real / abs(s)), complex(zi)))
+    modes.sort(key=lambda md: (md.subsystem, md.frequency_hz))
+    return modes
+
+
+def modes_report(modes: list[Mode]) -> dict:
+    """JSON-able summary: every oscillatory mode, and the nutation (fastest forward tilt
+    mode) and precession (the least damped backward tilt mode: the rigid-body one, near
+    ``k_tilt / (J_z Omega)`` at speed, not the controller's filter and integrator modes)."""
+    tilt = [m for m in modes if m.subsystem == "tilt"]
+    fwd = [m for m in tilt if m.frequency_hz > 0]
+    bwd = [m for m in tilt if m.frequency_hz < 0]
+    out = {"modes": [{"subsystem": m.subsystem, "frequency_hz": m.frequency_hz,
+                      "damping": m.damping, "whirl": m.whirl, "abs_z": abs(m.z)}
+                     for m in modes]}
+    if fwd:
+        nut = max(fwd, key=lambda m: m.frequency_hz)
+        out["nutation"] = {"frequency_hz": nut.frequency_hz, "damping": nut.damping}
+    if bwd:
+        pre = min(bwd, key=lambda m: m.damping)
+        out["precession"] = {"frequency_hz": pre.frequency_hz, "damping": pre.damping}
+    return out

@@ -14,8 +14,8 @@ Signals (all 4-wide; sensor/stator channel order ``ax, bx, ay, by``; generalized
     e_rc = gate(i_ref - i)                              current error [A]
     u = u0 + gate(T RC(T^-1 e_rc))                      plug-in RC (Figs. 5-6, Eq. 15-20)
 
-The GNF path alone (no RC) with the voltage feed-forward of Eq. 13 is ``mode = "ff"``
-(``u = u0 + gate(G_rf y_f)``, ``G_rf`` a fixed complex gain realized at the design speed).
+The GNF with the voltage feed-forward of Eq. 13 alone (Figs. 3-4, no RC) is not built: the
+method uses Eq. 14 as the RC's reference (Eq. 13 is available as ``gnf.eq13_gains``).
 """
 
 from __future__ import annotations
@@ -68,8 +68,6 @@ class XuConfig:
     speed_hz, dt_s, duration_s : float
     method_on_s : float or None
         Switch-on time of GNF + feed-forward + RC [s]; None: stabilizer only.
-    mode : {"rc", "ff"}
-        ``"rc"``: Figs. 5-6; ``"ff"``: Figs. 3-4 with Eq. 13.
     xi_rad_s : float
         GNF bandwidth [rad/s].
     k_cr, k_co : float
@@ -97,7 +95,6 @@ class XuConfig:
     dt_s: float
     duration_s: float
     method_on_s: float | None
-    mode: str = "rc"
     xi_rad_s: float = 100.0
     k_cr: float = 960.0
     k_co: float = 1100.0
@@ -172,8 +169,6 @@ class XuLoop:
 
 
 def _check(cfg: XuConfig) -> None:
-    if cfg.mode not in ("rc", "ff"):
-        raise ConfigError("mode", cfg.mode, '"rc" or "ff"')
     if cfg.method_on_s is not None and not 0 <= cfg.method_on_s < cfg.duration_s:
         raise ConfigError("method_on_s", cfg.method_on_s, f"a time in [0, {cfg.duration_s}) s")
     if not (math.isfinite(cfg.speed_hz) and cfg.speed_hz > 0):
@@ -220,38 +215,33 @@ def build_xu_loop(cfg: XuConfig, *, rc_open: bool = False) -> XuLoop:
         b.sum("e_c", [("e", 1.0), ("y_f_on", -1.0)])
         b.lti("C1", c1, u="e_c", y="u0")
         crf, cof = feedforward_gains(cfg.design_params)
-        if cfg.mode == "rc":
-            kff = t_out @ np.diag([crf, cof, crf, cof]) @ t_in
-            b.gain("FF", kff, "y_f", "i_ref")
-            b.sum("e_rc", [("i_ref", 1.0), ("y_p[4:8]", -1.0)])
-            b.gate("e_rc_on", "e_rc", t_on_s=on)
-            pd = cfg.design_params
-            rct = design_rc(cfg.k_cr, cfg.speed_hz, pd.omega_w_rad_s, cfg.omega_l_rad_s, dt,
-                            m_max=cfg.m_max, q=cfg.q, hp_hz=cfg.hp_hz,
-                            hp_where=cfg.hp_where, hp_order=cfg.hp_order,
-                            fir_half=cfg.fir_half, k_omega=cfg.k_omega)
-            rco = design_rc(cfg.k_co, cfg.speed_hz, pd.omega_w_rad_s, cfg.omega_l_rad_s, dt,
-                            m_max=cfg.m_max, q=cfg.q, hp_hz=cfg.hp_hz,
-                            hp_where=cfg.hp_where, hp_order=cfg.hp_order,
-                            fir_half=cfg.fir_half, k_omega=cfg.k_omega)
-            rc = (rct, rco)
-            if rc_open:
-                b.signal("v_ext", 4)
-                b.gain("T_v", t_out, "v_ext", "v_on")
-                b.gain("T_e", t_in, "e_rc_on", "e_rc_g")
-                b.sum("u", [("u0", 1.0), ("v_on", 1.0)])
-                exo = _exo(cfg, theta, speed, n)
-                exo["v_ext"] = np.zeros((n, 4))
-                return XuLoop(b.build(), exo, speed, theta, c1, rc, cfg)
-            st, so = rc_statespace(rct), rc_statespace(rco)
-            gen = control.append(st, so, st, so)
-            rc4 = control.ss(gen.A, gen.B @ t_in, t_out @ gen.C, t_out @ gen.D @ t_in, dt)
-            b.lti("RC", rc4, u="e_rc_on", y="v_rc")
-            b.gate("v_on", "v_rc", t_on_s=on)
-        else:
-            # Eq. 13: G_rf(j Omega) y_f with the complex gain realized on the synchronous
-            # signal as a + b / Omega d/dt, the derivative by the GNF's own quadrature state
-            raise ConfigError("mode", cfg.mode, '"rc" (the "ff" path is not implemented yet)')
+        kff = t_out @ np.diag([crf, cof, crf, cof]) @ t_in
+        b.gain("FF", kff, "y_f", "i_ref")
+        b.sum("e_rc", [("i_ref", 1.0), ("y_p[4:8]", -1.0)])
+        b.gate("e_rc_on", "e_rc", t_on_s=on)
+        pd = cfg.design_params
+        rct = design_rc(cfg.k_cr, cfg.speed_hz, pd.omega_w_rad_s, cfg.omega_l_rad_s, dt,
+                        m_max=cfg.m_max, q=cfg.q, hp_hz=cfg.hp_hz,
+                        hp_where=cfg.hp_where, hp_order=cfg.hp_order,
+                        fir_half=cfg.fir_half, k_omega=cfg.k_omega)
+        rco = design_rc(cfg.k_co, cfg.speed_hz, pd.omega_w_rad_s, cfg.omega_l_rad_s, dt,
+                        m_max=cfg.m_max, q=cfg.q, hp_hz=cfg.hp_hz,
+                        hp_where=cfg.hp_where, hp_order=cfg.hp_order,
+                        fir_half=cfg.fir_half, k_omega=cfg.k_omega)
+        rc = (rct, rco)
+        if rc_open:
+            b.signal("v_ext", 4)
+            b.gain("T_v", t_out, "v_ext", "v_on")
+            b.gain("T_e", t_in, "e_rc_on", "e_rc_g")
+            b.sum("u", [("u0", 1.0), ("v_on", 1.0)])
+            exo = _exo(cfg, theta, speed, n)
+            exo["v_ext"] = np.zeros((n, 4))
+            return XuLoop(b.build(), exo, speed, theta, c1, rc, cfg)
+        st, so = rc_statespace(rct), rc_statespace(rco)
+        gen = control.append(st, so, st, so)
+        rc4 = control.ss(gen.A, gen.B @ t_in, t_out @ gen.C, t_out @ gen.D @ t_in, dt)
+        b.lti("RC", rc4, u="e_rc_on", y="v_rc")
+        b.gate("v_on", "v_rc", t_on_s=on)
         b.sum("u", [("u0", 1.0), ("v_on", 1.0)])
     return XuLoop(b.build(), _exo(cfg, theta, speed, n), speed, theta, c1, rc, cfg)
 

@@ -221,10 +221,23 @@ class CrossFeedbackDesign:
     speed_hz: float | None
     dt_s: float
     controller: control.StateSpace
+    plant: object = None
+    controller_at: object = None
 
     def report(self) -> dict:
-        """Gains and the scheduling speed (JSON-able)."""
-        return {"gains": asdict(self.gains), "speed_hz": self.speed_hz, "dt_s": self.dt_s}
+        """Gains, scheduling speed and the closed-loop modes at 0 Hz and the design speed
+        (200 Hz, Table 1, when scheduled): every oscillatory pole with its signed frequency
+        [Hz] (forward whirl > 0) and damping, and the nutation / precession modes."""
+        out = {"gains": asdict(self.gains), "speed_hz": self.speed_hz, "dt_s": self.dt_s}
+        if self.plant is not None and self.controller_at is not None:
+            from ..analysis.gyro_modes import modes_report, real_modes
+
+            speeds = [0.0, 200.0 if self.speed_hz is None else float(self.speed_hz)]
+            out["closed_loop_modes"] = {
+                f"{sp:g} Hz": modes_report(real_modes(self.plant.statespace(sp),
+                                                      self.controller_at(sp), self.dt_s))
+                for sp in speeds}
+        return out
 
 
 def cross_feedback_stabilizer(table: dict, plant, dt: float):
@@ -262,5 +275,6 @@ def cross_feedback_stabilizer(table: dict, plant, dt: float):
             c1 = c1_at(table["speed_hz"])
         except ConfigError as exc:
             raise ScenarioError("stabilizer.speed_hz", exc.value, exc.allowed) from None
-        return CrossFeedbackDesign(gains, float(table["speed_hz"]), dt, c1), c1
-    return CrossFeedbackDesign(gains, None, dt, c1_at(0.0)), c1_at
+        return CrossFeedbackDesign(gains, float(table["speed_hz"]), dt, c1, plant,
+                                   lambda _s: c1), c1
+    return CrossFeedbackDesign(gains, None, dt, c1_at(0.0), plant, c1_at), c1_at
