@@ -252,4 +252,5 @@ def test_every_builtin_example_runs(name, tmp_path):
     with h5py.File(out / "results.h5", "r") as f:
         assert f["signals/y"].dtype == np.float64
         assert f["signals/y"].shape == (round(scn["simulation"]["duration_s"] /
-                                              scn["simulation"]["dt_s"]), 4)
+                                              scn["simulation"]["dt_s"]),
+                                        len(f["signals/y"].attrs["channels"]))
