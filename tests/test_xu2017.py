@@ -93,3 +93,20 @@ def test_transmitted_force_harmonics_from_recorded_signals(res):
     c = harmonics(res.signals["z"][span, 0], res.theta_rad[span], [1, 3, 5])
     assert 20 * np.log10(abs(c[0])) == pytest.approx(
         res.tables["xu2017_force_db"]["windows"]["after"]["fx"][0], abs=1e-9)
+
+
+def test_runner_loop_equals_the_python_level_loop_and_rc_table(res):
+    from amblab.plugins.xu2017 import build_xu_loop, rc_sensitivity_exact, xu2017_config
+    from amblab.sim.certify import certify
+
+    cert = certify(build_xu_loop(xu2017_config(fix=True)).program, [200.0], t_on_s=1.0)
+    assert res.meta["certificate"]["spectral_radius"][0] == pytest.approx(
+        cert.spectral_radius[0], abs=1e-9)
+    tab = res.tables["xu2017_rc_analysis"]
+    exact = rc_sensitivity_exact(xu2017_config(fix=True))
+    np.testing.assert_allclose(tab["sensitivity_db"]["exact"]["translation"],
+                               exact["translation"], atol=1e-9)
+    assert all(r < 1.0 for r in tab["regeneration_at_orders"])
+    # the variants' tables see their own (mismatched) amplifier
+    lo = res.variants["amplifier gain -20%"].tables["xu2017_rc_analysis"]
+    assert lo["sensitivity_db"]["exact"]["translation"][0] > exact["translation"][0] + 0.5
