@@ -22,12 +22,8 @@ from amblab.plugins.repetitive import (
     rc_frequency_response,
     rc_statespace,
 )
-from amblab.plugins.xu2017 import (
-    build_xu_loop,
-    rc_open_loop,
-    rc_sensitivity_exact,
-    xu2017_config,
-)
+from amblab.plugins.xu2017 import build_xu_loop, xu2017_config
+from amblab.plugins.xu2017_analysis import rc_open_loop, rc_sensitivity_exact
 from amblab.sim.certify import certify, one_step_matrix
 from amblab.stabilizers.cross_feedback import xu2017_gains
 

@@ -96,7 +96,8 @@ def test_transmitted_force_harmonics_from_recorded_signals(res):
 
 
 def test_runner_loop_equals_the_python_level_loop_and_rc_table(res):
-    from amblab.plugins.xu2017 import build_xu_loop, rc_sensitivity_exact, xu2017_config
+    from amblab.plugins.xu2017 import build_xu_loop, xu2017_config
+    from amblab.plugins.xu2017_analysis import rc_sensitivity_exact
     from amblab.sim.certify import certify
 
     cert = certify(build_xu_loop(xu2017_config(fix=True)).program, [200.0], t_on_s=1.0)
@@ -110,3 +111,15 @@ def test_runner_loop_equals_the_python_level_loop_and_rc_table(res):
     # the variants' tables see their own (mismatched) amplifier
     lo = res.variants["amplifier gain -20%"].tables["xu2017_rc_analysis"]
     assert lo["sensitivity_db"]["exact"]["translation"][0] > exact["translation"][0] + 0.5
+
+
+def test_eq13_feedforward_alone_is_sensitive_to_the_amplifier_gain():
+    # Figs. 3-4 (GNF + Eq. 13 voltage feed-forward, no RC): the paper's motivation for the RC
+    base = re.sub(r"\[\[variant\]\][\s\S]*", "", TEXT).replace(
+        'tables = ["xu2017_force_db", "xu2017_rc_analysis"]', 'tables = ["xu2017_force_db"]')
+    ff = base.replace('fix = "harmonic_highpass"', 'method = "ff"')
+    low = ff.replace('preset = "xu2017" ', 'preset = "xu2017"\namplifier_gain_scale = 0.8\n#', 1)
+    nominal = _supp(run(ff))["fx"][0]
+    mismatched = _supp(run(low))["fx"][0]
+    assert nominal > 25.0
+    assert mismatched < 27.0 and mismatched < nominal - 6.0     # the RC keeps >= 27 dB

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from .context import COMMON_PLUGIN_KEYS, INJECT_POINTS, PluginContext
 from .lti import lti_plugin
 from .xu2017 import xu_gnf_plugin, xu_rc_plugin
+from .xu2017_analysis import xu_rc_table  # noqa: F401  (registers the post-run table)
 
 __all__ = ["PLUGINS", "PluginContext", "COMMON_PLUGIN_KEYS", "INJECT_POINTS", "lti_plugin"]
 
