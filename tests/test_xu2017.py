@@ -123,3 +123,18 @@ def test_eq13_feedforward_alone_is_sensitive_to_the_amplifier_gain():
     mismatched = _supp(run(low))["fx"][0]
     assert nominal > 25.0
     assert mismatched < 27.0 and mismatched < nominal - 6.0     # the RC keeps >= 27 dB
+
+
+@pytest.mark.parametrize("old, new, field", [
+    ("gnf = 0 ", "gnf = 3 ", "plugin[1].gnf"),
+    ("k_cr = 960.0", "k_cr = -960.0", "plugin[1].k_cr"),
+    ('\nfix = "harmonic_highpass"', '\nfix = "maybe"', "plugin[1].fix"),
+    ("xi_rad_s = 297.2", "xi_rad_s = 2.0e6", "plugin[0].xi_rad_s"),
+    ("speed_hz = 200.0", "speed_hz = 0.0", "plugin[1].speed_hz"),
+])
+def test_bad_plugin_input_names_the_field(old, new, field):
+    text = re.sub(r"\[\[variant\]\][\s\S]*", "", TEXT)
+    assert old in text
+    with pytest.raises(ScenarioError) as err:
+        build_loop(load_scenario(text.replace(old, new, 1)))
+    assert err.value.field == field

@@ -372,6 +372,8 @@ def xu_rc_plugin(b: LoopBuilder, table: dict, fld: str, ctx) -> str:
                         wl, ctx.dt_s, **kw)
         rco = design_rc(float(_num(table, "k_co", fld, d["k_co"])), speed, p.omega_w_rad_s,
                         wl, ctx.dt_s, **kw)
+    except ScenarioError:
+        raise
     except ConfigError as exc:
         raise ScenarioError(f"{fld}.{exc.field}", exc.value, exc.allowed) from None
     name = f"plugin{ctx.index}"
