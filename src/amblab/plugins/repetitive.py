@@ -11,8 +11,19 @@ output current, ``i_ref`` the synchronous feed-forward current of Eq. 14) and ad
   the fundamental, rounded to a whole number ``N`` of samples;
 * ``C_b(s) = k_c (s + omega_w) / (k_omega s + omega_w)`` lead that cancels the amplifier
   pole, ``k_omega <= omega_w / (m_max Omega)`` (Eq. 17);
-* ``q`` (default 1, as printed) scales ``F_L``: the documented fix for the marginal pole at
-  ``z = 1`` (see :func:`dc_regeneration`).
+* ``q`` (default 1, as printed) scales ``F_L``.
+
+As printed the loop is not stable (a real pole at ``z = 1.002`` at 200 Hz): below the
+suspension modes the current responds to the RC command with the wrong sign, so the memory
+regenerates there (regeneration spectrum about 2 near 15 Hz, :mod:`amblab.analysis.regeneration`).
+``q < 1`` does not cure it. The documented fix (``fir_half = K > 0``) puts the linear-phase
+FIR :func:`harmonic_highpass_fir` in series with ``F_L`` and shortens the memory delay to
+``N - K``: exactly ``z^-K`` at every harmonic (the RC is unchanged there), 0 at DC. Tried
+and rejected (kept for comparison): a first-order high-pass in ``Q`` (``hp_where = "q"``,
+30 Hz: certifies, but its phase lead at 1x costs about 19 dB of suppression) or a high-pass
+in ``C_b`` (``hp_where = "cb"``: with ``q = 0.999`` and a second-order 150 Hz high-pass it
+certifies only just, radius 0.99997, a DC mode of about 5 s, and ``|M|`` at 1x is 3.7 dB
+worse; the regeneration spectrum stays above 1).
 
 Discretization: ``F_L`` and ``C_b`` by Tustin (so ``F_L(1) = 1`` as in continuous time and
 the phase of ``F_L`` at the harmonics is that of Eq. 20 up to frequency warping), the delay

@@ -77,8 +77,13 @@ class XuConfig:
     m_max : int
     q : float
         DC gain of ``F_L`` (1 as printed).
-    hp_hz : float
-        DC-blocking high-pass in the RC's filter [Hz] (0 as printed; the fix).
+    hp_hz, hp_where, hp_order : float, str, int
+        Analogue high-pass in the RC (rejected alternatives, see
+        :mod:`amblab.plugins.repetitive`; 0 = none).
+    fir_half : int
+        Half length of the harmonic high-pass FIR (0 as printed; 24 = the fix).
+    k_omega : float or None
+        RC lead parameter (None: Eq. 17 at equality).
     imbalance : tuple
         ``(epsilon_m, chi_rad, sigma_rad, delta_rad)`` (Eq. 1).
     runout : dict
