@@ -22,8 +22,8 @@ FIR :func:`harmonic_highpass_fir` in series with ``F_L`` and shortens the memory
 and rejected (kept for comparison): a first-order high-pass in ``Q`` (``hp_where = "q"``,
 30 Hz: certifies, but its phase lead at 1x costs about 19 dB of suppression) or a high-pass
 in ``C_b`` (``hp_where = "cb"``: with ``q = 0.999`` and a second-order 150 Hz high-pass it
-certifies only just, radius 0.99997, a DC mode of about 5 s, and ``|M|`` at 1x is 3.7 dB
-worse; the regeneration spectrum stays above 1).
+certifies only just, radius 0.99997, a DC mode of about 5 s, and ``|M|`` at 1x is
+-20.4 dB against -22.1 dB without it; the regeneration spectrum stays above 1).
 
 Discretization: ``F_L`` and ``C_b`` by Tustin (so ``F_L(1) = 1`` as in continuous time and
 the phase of ``F_L`` at the harmonics is that of Eq. 20 up to frequency warping), the delay
