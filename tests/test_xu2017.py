@@ -19,6 +19,12 @@ from amblab.sim.lti import assemble_lti
 TEXT = example_text("xu-2017")
 
 
+def _single(text: str) -> str:
+    """The base run alone (no [[variant]], no reference run)."""
+    text = re.sub(r"\[\[variant\]\][\s\S]*", "", text)
+    return re.sub(r"\nreference_run = .*", "", text)
+
+
 @pytest.fixture(scope="module")
 def res():
     return run(TEXT)
@@ -36,11 +42,24 @@ def test_suppression_with_the_papers_gains(res):
 
 
 def test_insensitive_to_amplifier_gain_and_bandwidth(res):
-    assert len(res.variants) == 4
-    for name, r in res.variants.items():
+    amp = {k: v for k, v in res.variants.items() if k.startswith("amplifier")}
+    assert len(amp) == 4
+    for name, r in amp.items():
         assert _supp(r)["fx"][0] >= 27.0, name
         assert max(r.meta["certificate"]["spectral_radius"]) < 1.0, name
         assert max(r.meta["certificate"]["spectral_radius_before_switch_on"]) < 1.0, name
+
+
+def test_comparison_against_the_stabilizer_only_run(res):
+    # the lead's comparison table: same window, method vs no plug-ins at all (Figs. 8-9 a/b)
+    cmp = res.tables["comparison"]
+    assert cmp["reference"] == "stabilizer only"
+    change = cmp["db_change"]["after"]["z"]["nominal amplifiers"]
+    assert change["fx"]["1"] <= -30.0 and change["fx"]["3"] <= -8.0
+    assert change["palpha"]["1"] <= -17.0 and change["palpha"]["3"] <= -5.0
+    ref = res.variants["stabilizer only"].tables["xu2017_force_db"]["windows"]
+    # without plug-ins the two windows agree (steady state before 0.2 s)
+    np.testing.assert_allclose(ref["before"]["fx"][:1], ref["after"]["fx"][:1], atol=0.2)
 
 
 def test_windows_hold_whole_revolutions_at_148_6_us(res):
@@ -74,8 +93,7 @@ def test_before_level_matches_the_python_control_loop(res):
 
 
 def test_printed_design_fails_certification_before_simulation():
-    text = TEXT.replace('fix = "harmonic_highpass"', 'fix = "none"')
-    text = re.sub(r"\[\[variant\]\][\s\S]*", "", text)
+    text = _single(TEXT).replace('fix = "harmonic_highpass"', 'fix = "none"')
     with pytest.raises(UnstableDesignError, match="spectral radius"):
         run(text)
 
@@ -115,7 +133,7 @@ def test_runner_loop_equals_the_python_level_loop_and_rc_table(res):
 
 def test_eq13_feedforward_alone_is_sensitive_to_the_amplifier_gain():
     # Figs. 3-4 (GNF + Eq. 13 voltage feed-forward, no RC): the paper's motivation for the RC
-    base = re.sub(r"\[\[variant\]\][\s\S]*", "", TEXT).replace(
+    base = _single(TEXT).replace(
         'tables = ["xu2017_force_db", "xu2017_rc_analysis"]', 'tables = ["xu2017_force_db"]')
     ff = base.replace('fix = "harmonic_highpass"', 'method = "ff"')
     low = ff.replace('preset = "xu2017" ', 'preset = "xu2017"\namplifier_gain_scale = 0.8\n#', 1)
@@ -133,7 +151,7 @@ def test_eq13_feedforward_alone_is_sensitive_to_the_amplifier_gain():
     ("speed_hz = 200.0", "speed_hz = 0.0", "plugin[1].speed_hz"),
 ])
 def test_bad_plugin_input_names_the_field(old, new, field):
-    text = re.sub(r"\[\[variant\]\][\s\S]*", "", TEXT)
+    text = _single(TEXT)
     assert old in text
     with pytest.raises(ScenarioError) as err:
         build_loop(load_scenario(text.replace(old, new, 1)))

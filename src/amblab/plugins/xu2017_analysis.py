@@ -154,7 +154,10 @@ def xu_rc_table(results) -> dict:
     """
     from ..analysis.regeneration import eq15_sensitivity, regeneration_spectrum
 
-    cfg = config_from_scenario(results.scenario_toml, results.meta.get("run"))
+    try:
+        cfg = config_from_scenario(results.scenario_toml, results.meta.get("run"))
+    except ScenarioError as exc:
+        return {"note": f"no RC analysis for this run: {exc}"}
     h, q, cb, _ = rc_open_loop(cfg)
     nyq = 0.5 / cfg.dt_s
     f = np.concatenate([np.linspace(0.0, 60.0, 121), np.linspace(60.0, nyq, 700)])
