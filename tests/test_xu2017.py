@@ -156,3 +156,16 @@ def test_bad_plugin_input_names_the_field(old, new, field):
     with pytest.raises(ScenarioError) as err:
         build_loop(load_scenario(text.replace(old, new, 1)))
     assert err.value.field == field
+
+
+def test_example_disturbances_are_eq1_and_eq2_of_table1():
+    from amblab.plants.rigid_rotor import imbalance_forces, runout_signals, xu2017_params
+
+    loop = build_loop(load_scenario(TEXT))
+    th, sp = loop.theta_rad, loop.speed_hz
+    ref = imbalance_forces(th, sp, xu2017_params(), 5e-6, math.pi / 3, 2.8e-5, -math.pi / 3)
+    np.testing.assert_allclose(loop.exo["d_in"][:, :4], ref, rtol=0, atol=1e-9)
+    ro = runout_signals(th, {3: (4.0, 4 * math.pi / 3, 5.0, 11 * math.pi / 6),
+                             5: (1.0, 9 * math.pi / 5, 2.0, math.pi / 5)})
+    np.testing.assert_allclose(loop.exo["d_sens"][:, :4], ro, rtol=0, atol=1e-9)
+    assert np.std(loop.exo["d_in"][:, 4:]) == pytest.approx(0.01, rel=0.02)   # variance 1e-4
