@@ -147,7 +147,7 @@ def plot_comparison(runs: dict[str, Results], outdir: str | os.PathLike) -> list
         nyq = 0.5 / first.dt_s
         axes[-1].set_xlim(0.0, min(nyq, f_top) if f_top > 0 else nyq)
         axes[-1].set_xlabel("frequency [Hz]")
-        _figure_legend(fig, axes[0], title=None)
+        _figure_legend(fig, axes[0], title=None, ncols=3)
         fig.suptitle(f"{first.name}: spectra of '{sig}' side by side, window '{wname}'")
         paths.append(_save(fig, outdir / f"compare_spectrum_{stem}.png"))
 
@@ -168,7 +168,7 @@ def plot_comparison(runs: dict[str, Results], outdir: str | os.PathLike) -> list
             ax.set_yscale("log")
             ax.set_title(f"window '{w.name}'", fontsize="small")
             ax.grid(True, axis="y", alpha=0.4)
-        _figure_legend(fig, axes[0], title=None)
+        _figure_legend(fig, axes[0], title=None, ncols=3)
         fig.suptitle(f"{first.name}: RMS of '{sig}' per run")
         paths.append(_save(fig, outdir / f"compare_rms_{stem}.png"))
     return paths

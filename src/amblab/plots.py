@@ -166,11 +166,11 @@ def _shade_windows(ax, results: Results, label: bool) -> None:
         )
 
 
-def _figure_legend(fig: Figure, ax, title: str | None) -> None:
+def _figure_legend(fig: Figure, ax, title: str | None, ncols: int = 4) -> None:
     """One legend for the figure, below the axes, where it hides no data."""
     handles, labels = ax.get_legend_handles_labels()
     if handles:
-        fig.legend(handles, labels, loc="outside lower center", ncols=min(len(handles), 4),
+        fig.legend(handles, labels, loc="outside lower center", ncols=min(len(handles), ncols),
                    fontsize="small", title=title, title_fontsize="small", frameon=False)
 
 
