@@ -10,6 +10,7 @@ from .mbc500 import (
     mbc500_zpk,
     tr_to_ends,
 )
+from .single_axis import okada_data, pd_closed_loop, single_axis_plant, single_axis_ss
 
 __all__ = [
     "Plant",
@@ -20,4 +21,8 @@ __all__ = [
     "mbc500_data",
     "ends_to_tr",
     "tr_to_ends",
+    "okada_data",
+    "single_axis_plant",
+    "single_axis_ss",
+    "pd_closed_loop",
 ]

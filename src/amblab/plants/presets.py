@@ -10,6 +10,7 @@ from ..errors import ConfigError, ScenarioError
 from ..systems import as_statespace
 from .base import Plant
 from .mbc500 import mbc500_plant
+from .single_axis import single_axis_plant
 
 __all__ = ["PLANT_PRESETS", "custom_plant"]
 
@@ -66,5 +67,17 @@ def custom_plant(table: dict) -> Plant:
                           inputs=[f"u{n}" for n in names], input_units=iu)
 
 
+def _okada(table: dict) -> Plant:
+    """Okada, Nagai & Karino single axis; optional overrides of the data file's values."""
+    keys = {"m_kg", "k_f_n_per_v", "k_x_n_per_m", "q_v_per_m", "output"}
+    _keys(table, {"preset"} | keys, "plant")
+    kw = {k: table[k] for k in keys if k in table}
+    try:
+        return single_axis_plant(**kw)
+    except ConfigError as exc:
+        raise ScenarioError(f"plant.{exc.field}", exc.value, exc.allowed) from None
+
+
 #: preset name -> function(scenario [plant] table) -> Plant
-PLANT_PRESETS: dict[str, Callable[[dict], Plant]] = {"mbc500": _mbc500, "custom": custom_plant}
+PLANT_PRESETS: dict[str, Callable[[dict], Plant]] = {"mbc500": _mbc500, "custom": custom_plant,
+                                                      "okada": _okada}

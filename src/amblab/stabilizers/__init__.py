@@ -14,9 +14,11 @@ from .lqgi import (
 )
 from .mimo import block_diagonal
 from .pid import design_pid
+from .pid_eq4 import design_pid_eq4
 
 __all__ = [
     "design_pid",
+    "design_pid_eq4",
     "design_lqgi",
     "design_mbc500_lqgi",
     "LQGIDesign",

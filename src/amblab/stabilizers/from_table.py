@@ -21,6 +21,7 @@ from ..sim.program import block_components
 from .lqgi import MBC500_LQGI_WEIGHTS, design_lqgi
 from .mimo import block_diagonal
 from .pid import design_pid
+from .pid_eq4 import design_pid_eq4
 
 __all__ = ["STABILIZERS", "AxisDesigns", "siso_axes"]
 
@@ -129,6 +130,20 @@ def _pid(table: dict, plant: Plant, dt: float):
     return AxisDesigns(list(plant.outputs), designs, "pid"), block_diagonal(designs)
 
 
+def _pid_eq4(table: dict, plant: Plant, dt: float):
+    """Okada et al. Eq. 4 PID; ``sensor_gain`` [V/m] divides gains given per metre."""
+    defaults = {"kp": None, "ki": 0.0, "kd": 0.0, "tau_d_s": None, "sensor_gain": 1.0}
+    for key in ("kp", "tau_d_s"):
+        if key not in table and not all(key in a for a in table.get("axis", {}).values()):
+            raise ScenarioError(f"stabilizer.{key}", None, "a number (required for pid_eq4)")
+    defaults = {k: (0.0 if v is None else v) for k, v in defaults.items()}
+    designs = _designs(table, plant, dt, defaults, "pid_eq4",
+                       lambda sub, dt, p, name: design_pid_eq4(p["kp"], p["ki"], p["kd"],
+                                                               p["tau_d_s"], dt,
+                                                               p["sensor_gain"]))
+    return AxisDesigns(list(plant.outputs), designs, "pid_eq4"), block_diagonal(designs)
+
+
 def _given(table: dict, plant: Plant, dt: float):
     """A controller the user brings (Python API): ``{"type": "given", "controller": sys}``."""
     extra = sorted(set(table) - {"type", "controller"})
@@ -149,4 +164,5 @@ def _given(table: dict, plant: Plant, dt: float):
 
 
 #: stabilizer type -> function(table, plant, dt) -> (design, controller)
-STABILIZERS: dict[str, Callable] = {"lqgi": _lqgi, "pid": _pid, "given": _given}
+STABILIZERS: dict[str, Callable] = {"lqgi": _lqgi, "pid": _pid, "pid_eq4": _pid_eq4,
+                                   "given": _given}
