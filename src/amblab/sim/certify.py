@@ -5,28 +5,129 @@ kernel is a linear map ``x_{k+1} = M x_k`` of the full state (plant, stabilizer,
 ``M`` is read off the kernel itself (one tick from each unit state, exogenous inputs zero),
 so what is certified is exactly what is simulated, not an idealized transfer function.
 The loop is stable at that speed iff the spectral radius of ``M`` is < 1.
+
+Loops with rotor-angle event blocks (``angle_lti``, ``angle_rc``) are periodic at a frozen
+speed, not time-invariant: the events fall on a tick pattern that repeats after ``R`` whole
+revolutions and ``P = R / (f dt)`` whole ticks. Their exact test is the *monodromy* matrix over
+``P`` ticks (:func:`monodromy_matrix`), read off the kernel the same way (``P`` ticks from each
+unit state; the event counters are bookkeeping, not linear states, and are excluded). A block
+frozen at that speed (below its minimum speed) holds constant states: they are inputs to the
+rest of the loop, not modes of it, and are excluded too. :attr:`Certificate.spectral_radius`
+then holds the per-tick equivalent ``rho(monodromy)^(1/P)``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from fractions import Fraction
 
 import numpy as np
 
 from ..errors import ConfigError, UnstableDesignError
 from . import kernel as K
+from .angle_blocks import counter_states
 from .program import Program
 from .simulate import SimState, run_ticks
 
-__all__ = ["one_step_matrix", "Certificate", "certify"]
+__all__ = ["one_step_matrix", "monodromy_matrix", "event_period_ticks", "Certificate",
+           "certify"]
+
+MAX_PERIOD_TICKS = 200_000  # beyond this an event pattern's period is approximated
+
+
+def _has_angle(prog: Program) -> bool:
+    ops = prog.arrays["ops"]
+    return bool(np.any((ops == K.OP_ANGLE_LTI) | (ops == K.OP_ANGLE_RC)))
 
 
 def _check_linear(prog: Program) -> None:
-    """Refuse loops with angle-event blocks: their event counter is not a linear state."""
-    if np.any(prog.arrays["ops"] == K.OP_ANGLE_LTI):
+    """One-tick matrices are for loops without angle-event blocks (see the module docstring)."""
+    if _has_angle(prog):
         raise ConfigError("certify", "angle-triggered block",
-                          "a loop without angle-event blocks (certify those in the angle domain)")
+                          "a loop without angle-event blocks (use monodromy_matrix)")
+
+
+def event_period_ticks(speed_hz: float, dt: float,
+                       max_ticks: int = MAX_PERIOD_TICKS) -> tuple[int, bool]:
+    """Ticks after which the event pattern of a frozen speed repeats in whole revolutions.
+
+    Returns
+    -------
+    (P, exact) : (int, bool)
+        ``P = R / (f dt)`` for the smallest whole ``R`` (``exact``); if that exceeds
+        ``max_ticks``, the nearest whole number of ticks of about one revolution
+        (``exact = False``). ``(1, True)`` at zero speed.
+    """
+    f = abs(float(speed_hz))
+    if f == 0:
+        return 1, True
+    tpr = 1.0 / (f * dt)
+    fr = Fraction(tpr).limit_denominator(max(1, int(max_ticks / max(tpr, 1.0))))
+    if fr.numerator <= max_ticks and abs(fr.numerator / fr.denominator - tpr) <= 1e-9 * tpr:
+        return int(fr.numerator), True
+    return max(1, int(round(tpr))), False
+
+
+def _angle_states(prog: Program) -> list[tuple[int, int]]:
+    a = prog.arrays
+    return [(int(a["s_ptr"][b]), int(a["s_ptr"][b + 1])) for b in range(len(a["ops"]))
+            if a["ops"][b] in (K.OP_ANGLE_LTI, K.OP_ANGLE_RC)]
+
+
+def monodromy_matrix(prog: Program, speed_hz: float, t_s: float,
+                     n_ticks: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The state-transition matrix over ``n_ticks`` ticks at a frozen speed, from the kernel.
+
+    Parameters
+    ----------
+    prog : Program
+    speed_hz : float
+        Frozen rotor speed [Hz] (true and measured); the angle is ``2 pi f t`` from 0.
+    t_s : float
+        Time [s] of the first tick (decides which gates and switch-ons are on).
+    n_ticks : int, optional
+        Default: :func:`event_period_ticks`.
+
+    Returns
+    -------
+    (M, states) : (ndarray, ndarray)
+        ``M`` over the linear states ``states`` (indices into the program's state vector;
+        event counters and states frozen at this speed excluded).
+    """
+    dt = prog.dt
+    if n_ticks is None:
+        n_ticks = event_period_ticks(speed_hz, dt)[0]
+    x0 = prog.arrays["state0"]
+    n = len(x0)
+    skip = set(counter_states(prog).tolist())
+    lin = np.array([i for i in range(n) if i not in skip], np.int64)
+    k = np.arange(n_ticks)
+    speed = np.full(n_ticks, float(speed_hz))
+    theta = 2 * np.pi * float(speed_hz) * dt * k
+    exo_idx = np.concatenate([prog.index(e) for e in prog.exogenous]).astype(np.int64) \
+        if prog.exogenous else np.zeros(0, np.int64)
+    exo = np.zeros((n_ticks, len(exo_idx)))
+    scratch = np.zeros(prog.scratch_size + 8)
+    m = np.zeros((n, len(lin)))
+    for col, j in enumerate(lin):
+        st = x0.copy()
+        st[lin] = 0.0
+        st[j] = 1.0
+        sim = SimState(st, np.zeros(prog.n_signals))
+        run_ticks(prog, 0, n_ticks, float(t_s), sim, exo, exo_idx, speed, theta, speed, theta,
+                  np.zeros(0, np.int64), np.zeros((n_ticks, 0)), scratch, 0)
+        m[:, col] = sim.state
+    m = m[lin, :]
+    # states of angle blocks that did not move at all (frozen below their minimum speed)
+    pos = {int(i): c for c, i in enumerate(lin)}
+    frozen = []
+    for a_, b_ in _angle_states(prog):
+        rows = [pos[i] for i in range(a_, b_) if i in pos]
+        if rows and all(np.array_equal(m[r], np.eye(len(lin))[r]) for r in rows):
+            frozen.extend(rows)
+    keep = np.array([c for c in range(len(lin)) if c not in set(frozen)], np.int64)
+    return m[np.ix_(keep, keep)], lin[keep]
 
 
 def one_step_matrix(prog: Program, speed_hz: float, t_s: float) -> np.ndarray:
@@ -78,12 +179,18 @@ class Certificate:
         The same with every gate off (the loop before plug-ins are switched on).
     stable : bool
         All radii < 1.
+    period_ticks : ndarray
+        Loops with angle blocks: ticks of the monodromy at each speed (else empty).
+    spectral_radius_period : ndarray
+        Loops with angle blocks: spectral radius of the monodromy (gates on).
     """
 
     speeds_hz: np.ndarray
     spectral_radius: np.ndarray
     spectral_radius_off: np.ndarray
     stable: bool
+    period_ticks: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    spectral_radius_period: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def worst(self) -> tuple[float, float]:
@@ -113,12 +220,21 @@ def certify(prog: Program, speeds_hz: Sequence[float], *, t_on_s: float = 1e9,
     Certificate
     """
     speeds = np.atleast_1d(np.asarray(speeds_hz, float))
-    def radius(s: float, t: float) -> float:
-        return float(max(abs(np.linalg.eigvals(one_step_matrix(prog, s, t))), default=0.0))
+    periodic = _has_angle(prog)
+    periods = [event_period_ticks(s, prog.dt)[0] if periodic else 1 for s in speeds]
 
-    r_on = np.array([radius(s, t_on_s) for s in speeds])
-    r_off = np.array([radius(s, 0.0) for s in speeds])
+    def radius(s: float, t: float, p: int) -> float:
+        m = monodromy_matrix(prog, s, t, p)[0] if periodic else one_step_matrix(prog, s, t)
+        return float(max(abs(np.linalg.eigvals(m)), default=0.0))
+
+    r_on_p = np.array([radius(s, t_on_s, p) for s, p in zip(speeds, periods, strict=True)])
+    r_off_p = np.array([radius(s, 0.0, p) for s, p in zip(speeds, periods, strict=True)])
+    per = np.array(periods, float)
+    r_on, r_off = r_on_p ** (1.0 / per), r_off_p ** (1.0 / per)
     cert = Certificate(speeds, r_on, r_off, bool(np.all(r_on < 1) and np.all(r_off < 1)))
+    if periodic:
+        cert.period_ticks = np.array(periods, np.int64)
+        cert.spectral_radius_period = r_on_p
     if raise_on_failure and not cert.stable:
         sp, r = cert.worst
         which = "with the plug-ins on" if np.max(r_on) >= np.max(r_off) else "before switch-on"

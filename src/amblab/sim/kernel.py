@@ -31,6 +31,8 @@ __all__ = [
     "OP_TVSOS",
     "OP_ANGLE_LTI",
     "OP_MODULATE",
+    "OP_ANGLE_RC",
+    "OP_DELAY",
     "SIG_T",
     "SIG_SPEED",
     "SIG_THETA",
@@ -48,6 +50,8 @@ OP_GATE = 4  # y = u for t_on <= t < t_off, else 0
 OP_TVSOS = 5  # cascade of biquads whose coefficients follow the measured speed
 OP_ANGLE_LTI = 6  # discrete state space advanced on rotor-angle events, output held
 OP_MODULATE = 7  # y = u cos(order * theta_meas + phase): coefficients driven by the angle
+OP_ANGLE_RC = 13  # Okada et al. angular repetitive controller: memories indexed by k mod N
+OP_DELAY = 14  # pure delay of a whole number of ticks (shift register, no feedthrough)
 
 SIG_T = 0
 SIG_SPEED = 1
@@ -240,6 +244,82 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                     state[last] = idx
                 for i in range(no):
                     sig[out_idx[o0 + i]] = state[held + i]
+            elif op == OP_ANGLE_RC:
+                # Okada, Nagai & Karino Eq. 16-18 on rotor-angle events. State layout:
+                # E (N error slots) | U (N control slots) | z (estimate of alpha x, nz) |
+                # held output | last encoder index. Slot s = k mod N of the encoder index k.
+                npr = ipar[q0]
+                nz = ipar[q0 + 1]
+                fe0 = p0
+                fx0 = fe0 + npr
+                az0 = fx0 + nz
+                bz0 = az0 + nz * nz
+                cz0 = bz0 + nz
+                lz0 = cz0 + nz
+                min_speed = par[lz0 + nz]
+                t_on = par[lz0 + nz + 1]
+                hold = par[lz0 + nz + 2]
+                e0 = s0
+                u0 = s0 + npr
+                z0 = s0 + 2 * npr
+                held = z0 + nz
+                last = held + 1
+                idx = float(math.floor(sig[SIG_THETA_MEAS] * npr / TWO_PI + 1e-9))
+                if state[last] < -1e299:
+                    state[last] = idx - 1.0
+                if abs(sig[SIG_SPEED_MEAS]) < min_speed or idx < state[last]:
+                    # below the minimum speed or in reverse: learning frozen (memories kept,
+                    # aligned to the angle), output held (hold = 1) or 0; counter follows
+                    state[last] = idx
+                    if hold == 0.0:
+                        state[held] = 0.0
+                elif idx > state[last]:
+                    ek = sig[in_idx[i0]]
+                    recording = sig[SIG_T] < t_on - 1e-9 * dt
+                    kk = state[last]
+                    while kk < idx:
+                        kk += 1.0
+                        sl = int(kk - npr * math.floor(kk / npr))
+                        if recording:
+                            # before switch-on: record the error memory only (no integration
+                            # while the output is off), alpha x = 0 in periodic steady state
+                            state[e0 + sl] = ek
+                            state[u0 + sl] = 0.0
+                            for i in range(nz):
+                                state[z0 + i] = 0.0
+                            state[held] = 0.0
+                            continue
+                        ay = -(ek - state[e0 + sl])  # alpha y[k] = -alpha e[k]
+                        acc = ay
+                        for j in range(nz):
+                            acc -= par[cz0 + j] * state[z0 + j]
+                        for i in range(nz):  # current estimate of alpha x[k]
+                            scratch[i] = state[z0 + i] + par[lz0 + i] * acc
+                        acc = par[fe0] * ek
+                        for i in range(1, npr):
+                            j = sl - i
+                            if j < 0:
+                                j += npr
+                            acc += par[fe0 + i] * state[e0 + j]
+                        for i in range(nz):
+                            acc += par[fx0 + i] * scratch[i]
+                        au = -acc  # Eq. 18: alpha u_r[k] = -F X[k]
+                        ur = state[u0 + sl] + au  # u_r[k] = u_r[k - N] + alpha u_r[k]
+                        state[e0 + sl] = ek
+                        state[u0 + sl] = ur
+                        for i in range(nz):
+                            acc = par[bz0 + i] * au
+                            for j in range(nz):
+                                acc += par[az0 + i * nz + j] * scratch[j]
+                            state[z0 + i] = acc
+                        state[held] = ur
+                    state[last] = idx
+                sig[out_idx[o0]] = state[held]
+            elif op == OP_DELAY:
+                # y[k] = u[k - L]; state per channel: u[k-1] .. u[k-L] (newest first)
+                ln = ipar[q0]
+                for i in range(no):
+                    sig[out_idx[o0 + i]] = state[s0 + i * ln + ln - 1]
         # ---- update phase of the blocks without direct feedthrough -----------------------
         for b in range(nb_):
             if feed[b]:
@@ -292,6 +372,12 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                     state[s0 + i] = scratch[m + i]
                 for j in range(m):
                     state[s0 + n + j] = scratch[j]
+            elif op == OP_DELAY:
+                for i in range(m):
+                    c0 = s0 + i * n
+                    for j in range(n - 1, 0, -1):
+                        state[c0 + j] = state[c0 + j - 1]
+                    state[c0] = scratch[i]
             elif op == OP_LTI:
                 a0 = p0
                 b0 = a0 + n * n

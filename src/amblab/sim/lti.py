@@ -62,6 +62,16 @@ def _block_sys(prog: Program, spec, speed_hz: float, t_s: float) -> control.Stat
         w = prog.width(spec.output)
         on = d["t_on"] <= t_s < d["t_off"]
         return control.ss([], [], [], np.eye(w) * (1.0 if on else 0.0), dt)
+    if spec.kind == "delay":
+        w = prog.width(spec.output)
+        n = d["ticks"]
+        a = np.eye(n, k=-1)
+        b = np.zeros((n, 1))
+        b[0, 0] = 1.0
+        c = np.zeros((1, n))
+        c[0, -1] = 1.0
+        one = control.ss(a, b, c, 0, dt)
+        return control.append(*([one] * w)) if w > 1 else one
     if spec.kind == "tvsos":
         secs = d["sections"]
         sys = None

@@ -25,6 +25,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..systems import as_statespace, is_discrete, zoh_matrices
 from . import kernel as K
+from .angle_blocks import angle_rc_data, lower_angle_rc, lower_delay
 
 __all__ = ["LoopBuilder", "Program", "BlockSpec", "SPECIAL_SIGNALS", "block_components"]
 
@@ -46,8 +47,8 @@ class BlockSpec:
     Attributes
     ----------
     kind : str
-        ``plant``, ``lti``, ``sum``, ``gain``, ``gate``, ``tvsos``, ``modulate`` or
-        ``angle_lti``.
+        ``plant``, ``lti``, ``sum``, ``gain``, ``gate``, ``tvsos``, ``modulate``,
+        ``angle_lti``, ``angle_rc`` or ``delay``.
     name : str
         Block name (unique).
     inputs : list of str
@@ -368,6 +369,27 @@ class LoopBuilder:
         self._add(BlockSpec("angle_lti", name, u, y,
                             {"sys": ss, "N": int(events_per_rev), "min_speed": min_speed_hz}))
 
+    def angle_rc(self, name: str, u: str, y: str, *, f_e, f_x, a_z, b_z, c_z, l_z,
+                 min_speed_hz: float, t_on_s: float = 0.0, gated: str = "hold") -> None:
+        """Angular repetitive controller (Okada et al. Eq. 16-18) on rotor-angle events.
+
+        SISO. At each crossing of ``2 pi / N`` (encoder index ``k``, slot ``s = k mod N``):
+        ``alpha u = -(f_e[0] e + sum_i f_e[i] E[(s - i) mod N] + f_x . x^)``,
+        ``u_r = U[s] + alpha u``, then ``E[s] = e``, ``U[s] = u_r``; ``x^`` is the current
+        estimate of ``alpha x`` (gain ``l_z`` on ``alpha y = -(e - E[s])``, model
+        ``a_z, b_z, c_z``). Output held between events. Before ``t_on_s`` it only records
+        ``E`` (output 0). Below ``min_speed_hz`` or in reverse nothing is learned, the
+        memories keep their angle alignment and the output is held (``gated="hold"``) or 0.
+        """
+        d = angle_rc_data(name, f_e, f_x, a_z, b_z, c_z, l_z, min_speed_hz, t_on_s, gated)
+        self._add(BlockSpec("angle_rc", name, [u], y, d))
+
+    def delay(self, y: str, u: str, ticks: int) -> None:
+        """``y[k] = u[k - ticks]`` (a shift register; ``ticks >= 1``)."""
+        if isinstance(ticks, bool) or int(ticks) != ticks or ticks < 1:
+            raise ConfigError(f"delay {y}.ticks", ticks, "an integer >= 1")
+        self._add(BlockSpec("delay", f"delay:{y}", [u], y, {"ticks": int(ticks)}))
+
     # -- build --------------------------------------------------------------------------------
     def build(self) -> Program:
         """Check the wiring and lay the loop out for the kernel."""
@@ -380,6 +402,8 @@ def _out_width(spec: BlockSpec, widths: dict[str, int]) -> int:
         return d["systems"][0].noutputs
     if spec.kind in ("lti", "angle_lti"):
         return d["sys"].noutputs
+    if spec.kind == "angle_rc":
+        return 1
     if spec.kind == "gain":
         return d["K"].shape[0]
     return sum(_ref_width(r, widths) for r in spec.inputs[:1])
@@ -456,6 +480,8 @@ def _check_input_width(s: BlockSpec, nin: int, prog: Program) -> None:
         need = d["sys"].ninputs
     elif s.kind == "gain":
         need = d["K"].shape[1]
+    elif s.kind == "angle_rc":
+        need = 1
     elif s.kind == "sum":
         w = prog.width(s.output)
         for r in s.inputs:
@@ -510,6 +536,10 @@ def _lower(s: BlockSpec, in_idx: np.ndarray, out_idx: np.ndarray, dt: float):
                                   c[np.ix_(outs, sts)].ravel(), dsub.ravel()])
             ipar = np.array([len(sts), len(ins), len(outs), feed], np.int64)
             yield (K.OP_LTI, feed, in_idx[ins], out_idx[outs], par, ipar, np.zeros(len(sts)))
+    elif s.kind == "angle_rc":
+        yield lower_angle_rc(d, in_idx, out_idx)
+    elif s.kind == "delay":
+        yield lower_delay(d["ticks"], in_idx, out_idx)
     elif s.kind == "sum":
         g = np.asarray(d["gains"], f64)
         yield (K.OP_SUM, 1, in_idx, out_idx, g, np.array([len(g)], np.int64), np.zeros(0))

@@ -1,0 +1,391 @@
+"""Design of the angular-coordinate optimal repetitive controller (Okada, Nagai & Karino).
+
+Steps (the paper's Eq. numbers):
+
+1. the PID-stabilized plant (Fig. 2, dotted block) from the repetitive input ``u_r`` to the
+   sensor output ``y``: either the paper's continuous model (Eq. 5, signs corrected) or the
+   loop *as implemented* (plant under ZOH at the tick ``T`` closed by the discrete stabilizer,
+   :func:`stabilized_loop`);
+2. transformed to the rotor angle at the design speed ``omega_r`` (Eq. 6-7,
+   ``A~ = A / omega_r``) and discretized with ``Delta theta = 2 pi / N`` (Eq. 8): the same
+   as a ZOH over ``T_r = 1 / (N f)`` [s] (:func:`angle_domain_model`);
+3. the expanded system of the repetitive error (Eq. 12-16, :func:`expanded_system`);
+4. the optimal gains from the discrete Riccati equation (Eq. 17-20, :func:`riccati_gains`;
+   Eq. 20 prints ``G P Phi`` where ``G^T P Phi`` is meant).
+
+The state feedback of Eq. 18 needs ``alpha x[k] = x[k] - x[k - N]``. We do not differentiate
+the sensor signal (a derivative at 10 kHz is noisy, and the stabilized loop also has the
+stabilizer's states): ``alpha x`` obeys ``alpha x[k+1] = A alpha x[k] + B alpha u_r[k]``
+exactly for an angle-periodic disturbance (``alpha d = 0``), and is measured through
+``alpha y[k] = -alpha e[k]``, so a *current* estimator on that disturbance-free model
+(:func:`observer_gain`) supplies it; its error decays with ``(I - L C) A``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+import scipy.linalg as sla
+
+from ..errors import ConfigError, UnstableDesignError
+from ..systems import zoh_matrices
+
+__all__ = [
+    "stabilized_loop",
+    "angle_domain_model",
+    "expanded_system",
+    "riccati_gains",
+    "observer_gain",
+    "AngularRCDesign",
+    "design_angular_rc",
+    "event_closed_loop",
+]
+
+
+def stabilized_loop(plant_c: control.StateSpace, c1: control.StateSpace, *,
+                    inject: str = "control") -> control.StateSpace:
+    """One tick of the stabilized loop as implemented, from ``u_r`` to ``y``.
+
+    The plant (control input first; disturbance inputs ignored) is discretized with a ZOH at
+    ``c1.dt``; the stabilizer ``C1`` (error ``e = -y`` to control) closes the loop. The
+    repetitive signal enters at the control (``inject="control"``: ``u = C1 e + u_r``, the
+    paper's Eq. 5 ``B_c u_r``) or at the error (``"error"``: ``u = C1 (e + u_r)``).
+
+    Returns
+    -------
+    control.StateSpace
+        Discrete (``dt = c1.dt``), states ``[plant, C1]``, input ``u_r``, output ``y``.
+    """
+    dt = float(c1.dt) if c1.dt else 0.0
+    if not dt > 0:
+        raise ConfigError("c1.dt", c1.dt, "a discrete stabilizer (dt > 0)")
+    if inject not in ("control", "error"):
+        raise ConfigError("inject", inject, '"control" or "error"')
+    ap, bp, cp, dp = (np.asarray(m, float) for m in (plant_c.A, plant_c.B, plant_c.C,
+                                                     plant_c.D))
+    if cp.shape[0] != 1 or np.any(dp[:, :1] != 0):
+        raise ConfigError("plant", plant_c.noutputs,
+                          "a single-output strictly proper plant (one axis)")
+    phi, gam = zoh_matrices(ap, bp[:, :1], dt)
+    ac, bc, cc, dc = (np.atleast_2d(np.asarray(m, float)) for m in (c1.A, c1.B, c1.C, c1.D))
+    nc = ac.shape[0] if ac.size else 0
+    ac = ac.reshape(nc, nc)
+    bc = bc.reshape(nc, 1)
+    cc = cc.reshape(1, nc)
+    n = phi.shape[0]
+    m = np.zeros((n + nc, n + nc))
+    m[:n, :n] = phi - gam @ dc @ cp
+    m[:n, n:] = gam @ cc
+    m[n:, :n] = -bc @ cp
+    m[n:, n:] = ac
+    if inject == "control":
+        g = np.vstack([gam, np.zeros((nc, 1))])
+    else:
+        g = np.vstack([gam @ dc, bc])
+    c = np.hstack([cp, np.zeros((1, nc))])
+    return control.ss(m, g, c, np.zeros((1, 1)), dt)
+
+
+def _power(m: np.ndarray, p: float) -> np.ndarray:
+    """``M^p`` (integer ``p``: repeated products; else via the eigenvectors, principal branch)."""
+    if abs(p - round(p)) < 1e-9:
+        return np.linalg.matrix_power(m, int(round(p)))
+    w, v = np.linalg.eig(m)
+    if np.any(np.abs(w) == 0) or np.linalg.cond(v) > 1e10:
+        raise ConfigError("model", "defective or singular one-tick matrix",
+                          "a whole number of ticks per event (N f dt = 1/integer)")
+    return np.real(v @ np.diag(w.astype(complex) ** p) @ np.linalg.inv(v))
+
+
+def angle_domain_model(model: control.StateSpace, speed_hz: float, n: int):
+    """The stabilized plant sampled every ``Delta theta = 2 pi / N`` at a speed (Eq. 6-8).
+
+    Parameters
+    ----------
+    model : control.StateSpace
+        Continuous (``dt = 0``, Eq. 5) or one-tick discrete (:func:`stabilized_loop`) model,
+        first input ``u_r``, output ``y``.
+    speed_hz : float
+        Design speed ``omega_r / (2 pi)`` [Hz], > 0 (Eq. 6 needs ``omega > 0``).
+    n : int
+        Samples per revolution ``N``.
+
+    Returns
+    -------
+    (A, B, C) : ndarrays
+        Angle-domain matrices of Eq. 9-10 (``C`` of shape (1, n_x)). For a continuous model
+        ``A = exp(A~_c Delta theta)`` with ``A~_c = A_c / omega_r`` (Eq. 7), i.e. a ZOH over
+        ``T_r = 1/(N f)``; for a one-tick model ``A = M^{T_r/T}`` (a fractional power when
+        ``T_r`` is not a whole number of ticks).
+    """
+    if not (math.isfinite(speed_hz) and speed_hz > 0):
+        raise ConfigError("speed_hz", speed_hz, "a design speed > 0 [Hz] (Eq. 6: omega > 0)")
+    if isinstance(n, bool) or int(n) != n or n < 2:
+        raise ConfigError("n", n, "an integer number of samples per revolution >= 2")
+    omega_rad_s = 2 * math.pi * speed_hz
+    dtheta = 2 * math.pi / int(n)                                     # Eq. 8
+    a, b, c = (np.asarray(x, float) for x in (model.A, model.B, model.C))
+    b = b[:, :1]
+    if not model.dt:
+        # Eq. 7: A~ = A/omega_r, B~ = B/omega_r, discretized over Delta theta (ZOH in angle)
+        ad, bd = zoh_matrices(a / omega_rad_s, b / omega_rad_s, dtheta)
+        return ad, bd, c
+    ticks = (dtheta / omega_rad_s) / float(model.dt)
+    ad = _power(a, ticks)
+    eye = np.eye(a.shape[0])
+    if abs(ticks - round(ticks)) < 1e-9:
+        bd = np.zeros_like(b)
+        mp = eye
+        for _ in range(int(round(ticks))):
+            bd = bd + mp @ b
+            mp = mp @ a
+    else:
+        bd = np.linalg.solve(eye - a, (eye - ad) @ b)
+    return ad, bd, c
+
+
+def expanded_system(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: int):
+    """Eq. 16: ``X[k+1] = Phi X[k] + G alpha u_r[k]``, ``X = [e[k] .. e[k-N+1], alpha x[k]]``.
+
+    Row 1 is Eq. 14 with ``alpha r = alpha d = 0``: ``e[k+1] = e[k-N+1] - C A alpha x[k] -
+    C B alpha u_r[k]``; rows 2..N shift the error memory; the last block is Eq. 15.
+    """
+    nx = a.shape[0]
+    phi = np.zeros((n + nx, n + nx))
+    phi[0, n - 1] = 1.0
+    phi[0, n:] = -(c @ a).ravel()
+    for i in range(1, n):
+        phi[i, i - 1] = 1.0
+    phi[n:, n:] = a
+    g = np.zeros((n + nx, 1))
+    g[0, 0] = -(c @ b).item()
+    g[n:, :] = b
+    return phi, g
+
+
+def riccati_gains(phi: np.ndarray, g: np.ndarray, q: np.ndarray, h: float):
+    """Eq. 19-20: ``F = (h + G^T P G)^{-1} G^T P Phi`` with ``P`` from the DARE.
+
+    Eq. 20 is printed with ``G P Phi`` in the last term; ``G^T P Phi`` is the Riccati equation
+    of the cost Eq. 17 (and the only one whose dimensions agree).
+
+    Returns
+    -------
+    (F, P) : ndarrays
+        ``F`` of shape (1, N + n_x) (``alpha u_r[k] = -F X[k]``, Eq. 18), ``P`` the
+        stabilizing solution.
+    """
+    if not (math.isfinite(h) and h > 0):
+        raise ConfigError("h", h, "a weight > 0 on alpha u_r (Eq. 17)")
+    try:
+        p = sla.solve_discrete_are(phi, g, q, np.array([[h]]))
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise UnstableDesignError(f"the Riccati equation (Eq. 20) has no stabilizing solution: "
+                                  f"{exc}") from None
+    f = np.linalg.solve(h + g.T @ p @ g, g.T @ p @ phi)
+    return f, p
+
+
+def observer_gain(a: np.ndarray, c: np.ndarray, ratio: float = 1e6) -> np.ndarray:
+    """Current-estimator gain ``L`` for ``alpha x`` (steady-state Kalman, ``W = I``, ``V = 1/ratio``).
+
+    The estimate is ``x^[k] = x^-[k] + L (alpha y[k] - C x^-[k])``; its error obeys
+    ``(I - L C) A``. Large ``ratio`` [1/V^2] gives a fast (near dead-beat) estimator.
+    """
+    if not (math.isfinite(ratio) and ratio > 0):
+        raise ConfigError("observer_ratio", ratio, "a number > 0")
+    nx = a.shape[0]
+    p = sla.solve_discrete_are(a.T, c.T, np.eye(nx), np.array([[1.0 / ratio]]))
+    return (p @ c.T) / ((c @ p @ c.T).item() + 1.0 / ratio)
+
+
+@dataclass
+class AngularRCDesign:
+    """An angular-coordinate optimal repetitive controller (Okada et al. Eq. 6-20).
+
+    Attributes
+    ----------
+    n : int
+        Samples per revolution ``N`` (Eq. 8).
+    speed_hz : float
+        Design speed [Hz].
+    a, b, c : ndarray
+        Angle-domain model of the stabilized plant (Eq. 9-10), per ``2 pi / N``.
+    phi, g : ndarray
+        Expanded system (Eq. 16).
+    q : ndarray
+        State weight (Eq. 17); ``h`` the weight on ``alpha u_r``.
+    f : ndarray
+        Gains ``[f_0 .. f_{N-1}, f_x]`` (Eq. 18-19), shape (N + n_x,).
+    l : ndarray
+        Current-estimator gain for ``alpha x`` (shape (n_x,)).
+    p : ndarray
+        Riccati solution (Eq. 20).
+    """
+
+    n: int
+    speed_hz: float
+    a: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    phi: np.ndarray
+    g: np.ndarray
+    q: np.ndarray
+    h: float
+    f: np.ndarray
+    l: np.ndarray
+    p: np.ndarray = field(repr=False)
+    model: str = "sampled"
+
+    @property
+    def f_e(self) -> np.ndarray:
+        """Gains on the error memory ``f_0 .. f_{N-1}``."""
+        return self.f[: self.n]
+
+    @property
+    def f_x(self) -> np.ndarray:
+        """Gain on ``alpha x``."""
+        return self.f[self.n :]
+
+    @property
+    def spectral_radius(self) -> float:
+        """Spectral radius of the expanded closed loop ``Phi - G F`` (per ``2 pi / N``)."""
+        return float(max(abs(np.linalg.eigvals(self.phi - self.g @ self.f[None, :]))))
+
+    @property
+    def observer_radius(self) -> float:
+        """Spectral radius of the estimator error dynamics ``(I - L C) A``."""
+        nx = self.a.shape[0]
+        return float(max(abs(np.linalg.eigvals((np.eye(nx) - np.outer(self.l, self.c))
+                                                @ self.a))))
+
+    def at_speed(self, speed_hz: float, model: control.StateSpace) -> np.ndarray:
+        """Expanded closed loop of these gains on the plant sampled at another speed."""
+        a, b, c = angle_domain_model(model, speed_hz, self.n)
+        return event_closed_loop(self, a, b, c)
+
+    def report(self) -> dict:
+        """JSON-able summary (for ``summary.json``)."""
+        return {"n": self.n, "speed_hz": self.speed_hz, "h": self.h, "model": self.model,
+                "q_e": float(self.q[0, 0]),
+                "spectral_radius_expanded": self.spectral_radius,
+                "spectral_radius_per_rev": self.spectral_radius ** self.n,
+                "observer_radius": self.observer_radius,
+                "f_e": self.f_e.tolist(), "f_x": self.f_x.tolist()}
+
+
+def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
+                      q_e: float = 10.0, h: float = 1.0, q_x=None, q=None,
+                      observer_ratio: float = 1e6, name: str = "sampled") -> AngularRCDesign:
+    """Design the controller of Okada et al. (Eq. 6-20) at a design speed.
+
+    Parameters
+    ----------
+    model : control.StateSpace
+        Stabilized plant from ``u_r`` to ``y`` (Eq. 5 continuous, or the one-tick loop of
+        :func:`stabilized_loop`).
+    speed_hz : float
+        Design speed [Hz] (paper: 20 Hz).
+    n : int
+        Samples per revolution (paper: 15).
+    q_e : float
+        ``Q(1, 1)``, weight on ``e[k]`` [1/V^2] (paper: 10).
+    h : float
+        Weight on ``alpha u_r[k]`` [1/V^2] (paper: 1).
+    q_x : sequence of float, optional
+        Diagonal weights on ``alpha x`` (default 0).
+    q : ndarray, optional
+        Full ``Q`` of shape (N + n_x, N + n_x); overrides ``q_e`` and ``q_x``.
+    observer_ratio : float
+        See :func:`observer_gain`.
+
+    Returns
+    -------
+    AngularRCDesign
+
+    Raises
+    ------
+    UnstableDesignError
+        If ``Phi - G F`` is not stable.
+    """
+    a, b, c = angle_domain_model(model, speed_hz, n)
+    n = int(n)
+    nx = a.shape[0]
+    phi, g = expanded_system(a, b, c, n)
+    if q is None:
+        qm = np.zeros((n + nx, n + nx))
+        if not (math.isfinite(q_e) and q_e > 0):
+            raise ConfigError("q_e", q_e, "a weight > 0 on e[k] (Q(1,1), Eq. 17)")
+        qm[0, 0] = q_e
+        if q_x is not None:
+            qx = np.asarray(q_x, float).ravel()
+            if qx.shape != (nx,) or np.any(qx < 0) or not np.all(np.isfinite(qx)):
+                raise ConfigError("q_x", q_x, f"{nx} finite weights >= 0")
+            qm[n:, n:] = np.diag(qx)
+    else:
+        qm = np.asarray(q, float)
+        if qm.shape != (n + nx, n + nx) or not np.allclose(qm, qm.T) or \
+                np.min(np.linalg.eigvalsh(qm)) < -1e-12:
+            raise ConfigError("q", qm.shape, f"a symmetric positive semi-definite "
+                              f"({n + nx}, {n + nx}) matrix")
+    f, p = riccati_gains(phi, g, qm, h)
+    l_gain = observer_gain(a, c, observer_ratio).ravel()
+    des = AngularRCDesign(n, float(speed_hz), a, b, c, phi, g, qm, float(h), f.ravel(),
+                          l_gain, p, name)
+    if des.spectral_radius >= 1:
+        raise UnstableDesignError(f"expanded closed loop (Eq. 16-18) has spectral radius "
+                                  f"{des.spectral_radius:.6f} >= 1")
+    return des
+
+
+def event_closed_loop(des: AngularRCDesign, a: np.ndarray, b: np.ndarray,
+                      c: np.ndarray) -> np.ndarray:
+    """The controller *as implemented* (memories + estimator) on a plant, per event.
+
+    States ``[x (plant), E (N error slots), U (N control slots), z (estimator)]`` in the
+    order the memories are written over one revolution, built without the kernel: the
+    independent reference for :mod:`amblab.sim.certify`. The event matrix depends on the slot
+    ``s`` written; the product over one revolution (slots 0..N-1) is returned.
+
+    Returns
+    -------
+    ndarray
+        Monodromy matrix over one revolution (N events).
+    """
+    n = des.n
+    nx = a.shape[0]
+    nz = des.a.shape[0]
+    dim = nx + 2 * n + nz
+    ix = slice(0, nx)
+    mono = np.eye(dim)
+    lc = np.outer(des.l, des.c)
+    for s in range(n):
+        ev = np.zeros((dim, dim))
+        # linear functionals of the current state (row vectors over the full state)
+        e_now = np.zeros(dim)
+        e_now[ix] = -c.ravel()                              # e[k] = -y[k]
+        e_old = np.zeros(dim)
+        e_old[nx + s] = 1.0                                 # E[s] = e[k - N]
+        u_old = np.zeros(dim)
+        u_old[nx + n + s] = 1.0
+        zc = np.zeros((nz, dim))                            # current estimate of alpha x
+        zc[:, nx + 2 * n:] = np.eye(nz) - lc
+        zc += np.outer(des.l, -(e_now - e_old))             # alpha y = -alpha e
+        acc = des.f_e[0] * e_now + des.f_x @ zc
+        for i in range(1, n):
+            acc = acc.copy()
+            acc[nx + (s - i) % n] += des.f_e[i]
+        au = -acc
+        u_new = u_old + au
+        ev[:] = np.eye(dim)
+        ev[ix, :] = 0.0
+        ev[ix, ix] = a
+        ev[ix, :] += np.outer(b.ravel(), u_new)
+        ev[nx + s, :] = e_now
+        ev[nx + n + s, :] = u_new
+        ev[nx + 2 * n:, :] = des.a @ zc + np.outer(des.b.ravel(), au)
+        mono = ev @ mono
+    return mono
