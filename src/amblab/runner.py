@@ -182,7 +182,7 @@ def build_loop(scn: Scenario) -> Loop:
         ctx = PluginContext(plant=plant, controller=c1,
                             controller_at=c1_at or (lambda _s, c=c1: c), stabilizer=design,
                             dt_s=scn.dt_s, index=i, speed_hz=speed, duration_s=scn.duration_s,
-                            inject=inject)
+                            inject=inject, on_s=float(on))
         raw = PLUGINS[ptype](b, own, fld, ctx)
         b.gate(f"w{i}", raw, t_on_s=float(on))
         terms[inject].append((f"w{i}", 1.0))

@@ -12,9 +12,13 @@ control after C1). ``table`` holds the plug-in's own keys (the runner strips
 from collections.abc import Callable
 
 from .context import COMMON_PLUGIN_KEYS, INJECT_POINTS, PluginContext
+from .angular_rc import angular_rc_plugin
 from .lti import lti_plugin
+from .time_rc import time_rc_plugin
 
-__all__ = ["PLUGINS", "PluginContext", "COMMON_PLUGIN_KEYS", "INJECT_POINTS", "lti_plugin"]
+__all__ = ["PLUGINS", "PluginContext", "COMMON_PLUGIN_KEYS", "INJECT_POINTS", "lti_plugin",
+           "angular_rc_plugin", "time_rc_plugin"]
 
 #: plug-in type -> builder function (see the module docstring)
-PLUGINS: dict[str, Callable] = {"lti": lti_plugin}
+PLUGINS: dict[str, Callable] = {"lti": lti_plugin, "angular_rc": angular_rc_plugin,
+                               "time_rc": time_rc_plugin}

@@ -42,6 +42,8 @@ __all__ = [
     "AngularRCDesign",
     "design_angular_rc",
     "event_closed_loop",
+    "event_intervals",
+    "implemented_models",
 ]
 
 
@@ -341,28 +343,67 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
     return des
 
 
-def event_closed_loop(des: AngularRCDesign, a: np.ndarray, b: np.ndarray,
-                      c: np.ndarray) -> np.ndarray:
+def event_intervals(speed_hz: float, n: int, dt: float) -> list[int]:
+    """Ticks between the angle events of a frozen speed as the engine fires them.
+
+    The engine fires at the first tick whose angle has crossed ``k 2 pi / N`` (encoder index
+    ``floor(theta N / 2 pi)``), so at ``T_r / dt`` not a whole number the intervals alternate
+    (at 20 Hz, N = 15, 10 kHz: 34, 33, 33). Returns the intervals of the events in one
+    period of the pattern (whole revolutions), the first event at tick 0.
+    """
+    from ..sim.certify import event_period_ticks
+
+    p, _ = event_period_ticks(speed_hz, dt)
+    k = np.arange(p + 1)
+    idx = np.floor(2 * np.pi * speed_hz * dt * k * n / (2 * np.pi) + 1e-9)
+    ticks = np.flatnonzero(np.diff(np.concatenate([[-1.0], idx])) > 0)
+    return np.diff(ticks).astype(int).tolist()
+
+
+def implemented_models(model: control.StateSpace, intervals: list[int]):
+    """Per-event ``(A_j, B_j)`` of a one-tick model over the given tick intervals."""
+    a, b = np.asarray(model.A, float), np.asarray(model.B, float)[:, :1]
+    out = []
+    for nt in intervals:
+        aj, bj = np.eye(a.shape[0]), np.zeros_like(b)
+        for _ in range(int(nt)):
+            bj = a @ bj + b
+            aj = a @ aj
+        out.append((aj, bj))
+    return out
+
+
+def event_closed_loop(des: AngularRCDesign, a, b=None, c=None) -> np.ndarray:
     """The controller *as implemented* (memories + estimator) on a plant, per event.
 
-    States ``[x (plant), E (N error slots), U (N control slots), z (estimator)]`` in the
-    order the memories are written over one revolution, built without the kernel: the
-    independent reference for :mod:`amblab.sim.certify`. The event matrix depends on the slot
-    ``s`` written; the product over one revolution (slots 0..N-1) is returned.
+    States ``[x (plant), E (N error slots), U (N control slots), z (estimator)]``, built
+    without the kernel: the independent reference for :mod:`amblab.sim.certify`. The event
+    matrix depends on the slot ``s`` written and, with jittered events, on the interval.
+
+    Parameters
+    ----------
+    des : AngularRCDesign
+    a, b : ndarray, or a list of (A_j, B_j) for ``a`` (then ``b`` is None)
+        The plant per event: one uniform model, or one per event of a pattern
+        (:func:`implemented_models`, slots ``0, 1, ...`` mod N).
+    c : ndarray
+        Output matrix.
 
     Returns
     -------
     ndarray
-        Monodromy matrix over one revolution (N events).
+        Monodromy matrix over one revolution (N events) or over the given events.
     """
+    models = [(a, b)] * des.n if b is not None else list(a)
     n = des.n
-    nx = a.shape[0]
+    nx = models[0][0].shape[0]
     nz = des.a.shape[0]
     dim = nx + 2 * n + nz
     ix = slice(0, nx)
     mono = np.eye(dim)
     lc = np.outer(des.l, des.c)
-    for s in range(n):
+    for ev_i, (a, b) in enumerate(models):
+        s = ev_i % n
         ev = np.zeros((dim, dim))
         # linear functionals of the current state (row vectors over the full state)
         e_now = np.zeros(dim)

@@ -46,6 +46,9 @@ class PluginContext:
     inject : str
         ``"error"`` (the output is added to the error at the input of C1, ``u = C1(e + w)``)
         or ``"control"`` (added after C1, ``u = C1(e_c) + w``).
+    on_s : float
+        Switch-on time of the plug-in [s] (the runner's gate opens then); a plug-in with
+        integrating memory (a repetitive controller) uses it not to integrate before.
     error : str
         Name of the loop signal the plug-in reads: the error ``e = -ym`` (width = number of
         plant outputs).
@@ -63,6 +66,7 @@ class PluginContext:
     speed_hz: np.ndarray
     duration_s: float
     inject: str = "error"
+    on_s: float = 0.0
     error: str = "e"
     reports: dict = field(default_factory=dict)
 

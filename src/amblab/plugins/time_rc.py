@@ -1,0 +1,167 @@
+"""Time-domain prototype repetitive controller (fixed delay), plug-in ``time_rc``.
+
+The comparator of the angular controller: the classic plug-in repetitive controller with a
+fixed delay ``L = round(1 / (f_0 dt))`` ticks for a nominal speed ``f_0``, a zero-phase
+low-pass robustness filter ``Q`` and a phase lead of ``m`` ticks (Tomizuka, Tsao & Chew 1989;
+Hara et al. 1988)::
+
+    w = k_r Q(z) z^{-L + m} / (1 - Q(z) z^{-L}) e
+
+realized without forming a polynomial as ``w = Q_c(z) [z^{-(L-h)} w + k_r z^{-(L-h-m)} e]``,
+``Q = z^h Q_c`` with ``Q_c`` the causal FIR of length ``2h + 1``. Sufficient stability
+condition (small gain): ``|Q(e^{jw}) (1 - k_r e^{jwm} G(e^{jw}))| < 1`` at every frequency,
+where ``G`` is the stabilized loop from ``w`` to ``-e`` at the injection point. Its internal
+model has poles at multiples of ``1/(L dt)``, so at any other speed the harmonics fall between
+them: that is the angle-domain controller's advantage.
+
+Scenario keys: ``speed_hz`` (nominal, required), ``k_r`` (default 1), ``q`` (symmetric FIR
+coefficients, default ``[0.25, 0.5, 0.25]``), ``lead_ticks`` (default: the ``m`` in 0..40
+minimizing the small-gain bound).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from ..errors import ConfigError, ScenarioError, UnstableDesignError
+from ..sim.program import LoopBuilder
+from .angular_rc_design import stabilized_loop
+from .context import PluginContext
+
+__all__ = ["TimeRCDesign", "design_time_rc", "add_time_rc", "time_rc_plugin"]
+
+
+@dataclass
+class TimeRCDesign:
+    """A fixed-delay repetitive controller.
+
+    Attributes
+    ----------
+    delay_ticks : int
+        ``L`` [ticks], one period of the nominal speed.
+    lead_ticks : int
+        Phase lead ``m`` [ticks].
+    k_r : float
+        Learning gain [-].
+    q : ndarray
+        Symmetric FIR ``Q`` (zero-phase, length ``2h + 1``).
+    bound : float
+        ``max_w |Q (1 - k_r e^{jwm} G)|`` (< 1: stable by the small-gain condition).
+    speed_hz, dt_s : float
+    """
+
+    delay_ticks: int
+    lead_ticks: int
+    k_r: float
+    q: np.ndarray
+    bound: float
+    speed_hz: float
+    dt_s: float
+
+    def report(self) -> dict:
+        """JSON-able summary."""
+        return {"delay_ticks": self.delay_ticks, "lead_ticks": self.lead_ticks,
+                "k_r": self.k_r, "q": self.q.tolist(), "small_gain_bound": self.bound,
+                "speed_hz": self.speed_hz, "internal_model_hz": 1.0 / (self.delay_ticks *
+                                                                       self.dt_s)}
+
+
+def _bound(g: np.ndarray, w: np.ndarray, q: np.ndarray, k_r: float, m: int) -> float:
+    h = (len(q) - 1) // 2
+    qz = sum(c * np.exp(1j * w * (h - i)) for i, c in enumerate(q))   # zero-phase Q(e^{jw})
+    return float(np.max(np.abs(qz * (1 - k_r * np.exp(1j * w * m) * g))))
+
+
+def design_time_rc(model: control.StateSpace, speed_hz: float, *, k_r: float = 1.0,
+                   q=(0.25, 0.5, 0.25), lead_ticks: int | None = None) -> TimeRCDesign:
+    """Design a fixed-delay repetitive controller for a nominal speed.
+
+    Parameters
+    ----------
+    model : control.StateSpace
+        One-tick stabilized loop from the plug-in output to ``y`` (= ``-e``), e.g.
+        :func:`amblab.plugins.angular_rc.stabilized_loop`.
+    speed_hz : float
+        Nominal speed [Hz] (the delay is one period of it, rounded to ticks).
+    k_r : float
+        Learning gain, > 0.
+    q : sequence of float
+        Symmetric FIR coefficients (odd length), sum 1 for unit DC gain.
+    lead_ticks : int, optional
+        Phase lead; default chosen in 0..40 to minimize the small-gain bound.
+
+    Raises
+    ------
+    UnstableDesignError
+        If the small-gain bound is >= 1 (the loop may be unstable).
+    """
+    dt = float(model.dt)
+    if not (math.isfinite(speed_hz) and speed_hz > 0):
+        raise ConfigError("speed_hz", speed_hz, "a nominal speed > 0 [Hz]")
+    if not (math.isfinite(k_r) and k_r > 0):
+        raise ConfigError("k_r", k_r, "a learning gain > 0")
+    qa = np.asarray(q, float)
+    if qa.ndim != 1 or len(qa) % 2 != 1 or not np.allclose(qa, qa[::-1]) or \
+            not np.all(np.isfinite(qa)):
+        raise ConfigError("q", list(np.ravel(q)), "symmetric FIR coefficients of odd length")
+    L = int(round(1.0 / (speed_hz * dt)))
+    h = (len(qa) - 1) // 2
+    w = np.linspace(1e-4, np.pi, 4000)
+    g = np.asarray(control.frequency_response(model, w / dt).complex).ravel()
+    leads = range(0, 41) if lead_ticks is None else [int(lead_ticks)]
+    best = min(leads, key=lambda m: _bound(g, w, qa, k_r, m))
+    if L - h - best < 1:
+        raise ConfigError("lead_ticks", best, f"a lead < L - h = {L - h} ticks")
+    bound = _bound(g, w, qa, k_r, best)
+    if bound >= 1:
+        raise UnstableDesignError(f"time-domain repetitive controller: small-gain bound "
+                                  f"max|Q (1 - k_r z^m G)| = {bound:.4f} >= 1 (k_r = {k_r}, "
+                                  f"lead {best} ticks); lower k_r or Q's bandwidth")
+    return TimeRCDesign(L, best, float(k_r), qa, bound, float(speed_hz), dt)
+
+
+def add_time_rc(b: LoopBuilder, des: TimeRCDesign, name: str, u: str, y: str) -> None:
+    """Add ``y = Q_c [z^{-(L-h)} y + k_r z^{-(L-h-m)} u]`` to a loop."""
+    h = (len(des.q) - 1) // 2
+    L, m = des.delay_ticks, des.lead_ticks
+    b.delay(f"{name}_dy", y, L - h)
+    b.delay(f"{name}_du", u, L - h - m)
+    b.sum(f"{name}_a", [(f"{name}_dy", 1.0), (f"{name}_du", des.k_r)])
+    num = des.q
+    den = np.zeros_like(num)
+    den[0] = 1.0
+    b.lti(f"{name}_Q", control.ss(control.tf(num, den, des.dt_s)), u=f"{name}_a", y=y)
+
+
+def time_rc_plugin(b: LoopBuilder, table: dict, fld: str, ctx: PluginContext) -> str:
+    """Builder of ``[[plugin]] type = "time_rc"`` (keys: module docstring)."""
+    keys = ("speed_hz", "k_r", "q", "lead_ticks")
+    extra = sorted(set(table) - set(keys))
+    if extra:
+        raise ScenarioError(f"{fld}.{extra[0]}", table[extra[0]],
+                            f"one of {sorted(keys)} (or the common keys on_s, inject, name)")
+    if len(ctx.plant.outputs) != 1 or len(ctx.plant.inputs) != 1:
+        raise ScenarioError(f"{fld}.type", "time_rc", "a single-axis plant")
+    speed = table.get("speed_hz")
+    if isinstance(speed, bool) or not isinstance(speed, int | float):
+        raise ScenarioError(f"{fld}.speed_hz", speed, "a nominal speed > 0 [Hz]")
+    lead = table.get("lead_ticks")
+    if lead is not None and (isinstance(lead, bool) or not isinstance(lead, int) or lead < 0):
+        raise ScenarioError(f"{fld}.lead_ticks", lead, "an integer >= 0")
+    try:
+        model = stabilized_loop(ctx.plant.statespace(float(speed)),
+                                ctx.controller_at(float(speed)), inject=ctx.inject)
+        des = design_time_rc(model, float(speed), k_r=table.get("k_r", 1.0),
+                             q=table.get("q", (0.25, 0.5, 0.25)), lead_ticks=lead)
+    except ConfigError as exc:
+        raise ScenarioError(f"{fld}.{exc.field}", exc.value, exc.allowed) from None
+    except UnstableDesignError as exc:
+        raise UnstableDesignError(f"{fld}: {exc}") from None
+    name = f"plugin{ctx.index}"
+    add_time_rc(b, des, name, ctx.error, f"{name}_raw")
+    ctx.reports["time_rc"] = des.report()
+    return f"{name}_raw"
