@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from ..analysis import residual as _residual  # noqa: F401  (registers its table)
 from ..errors import ConfigError, ScenarioError, UnstableDesignError
 from ..sim.program import LoopBuilder
 from .angular_rc_design import (

@@ -14,9 +14,12 @@ where ``G`` is the stabilized loop from ``w`` to ``-e`` at the injection point. 
 model has poles at multiples of ``1/(L dt)``, so at any other speed the harmonics fall between
 them: that is the angle-domain controller's advantage.
 
-Scenario keys: ``speed_hz`` (nominal, required), ``k_r`` (default 1), ``q`` (symmetric FIR
-coefficients, default ``[0.25, 0.5, 0.25]``), ``lead_ticks`` (default: the ``m`` in 0..40
-minimizing the small-gain bound).
+Scenario keys: ``speed_hz`` (nominal, required), ``k_r`` (default 0.5), ``q`` (symmetric FIR
+coefficients, default ``[1, 2, 3, 2, 1] / 9``), ``lead_ticks`` (default: the ``m`` in 0..40
+minimizing the small-gain bound). Use it at the error (``inject = "error"``, ``G`` = the
+complementary sensitivity, phase within +/-90 deg up to high frequency); at the control
+``G = P S`` of a PD loop lags 180 deg above the rigid-body mode and the small-gain bound
+cannot be met with a pure lead.
 """
 
 from __future__ import annotations
@@ -33,6 +36,8 @@ from .angular_rc_design import stabilized_loop
 from .context import PluginContext
 
 __all__ = ["TimeRCDesign", "design_time_rc", "add_time_rc", "time_rc_plugin"]
+
+_Q5 = (1 / 9, 2 / 9, 3 / 9, 2 / 9, 1 / 9)  # zero-phase low-pass, unit DC gain
 
 
 @dataclass
@@ -76,8 +81,8 @@ def _bound(g: np.ndarray, w: np.ndarray, q: np.ndarray, k_r: float, m: int) -> f
     return float(np.max(np.abs(qz * (1 - k_r * np.exp(1j * w * m) * g))))
 
 
-def design_time_rc(model: control.StateSpace, speed_hz: float, *, k_r: float = 1.0,
-                   q=(0.25, 0.5, 0.25), lead_ticks: int | None = None) -> TimeRCDesign:
+def design_time_rc(model: control.StateSpace, speed_hz: float, *, k_r: float = 0.5,
+                   q=_Q5, lead_ticks: int | None = None) -> TimeRCDesign:
     """Design a fixed-delay repetitive controller for a nominal speed.
 
     Parameters
@@ -88,9 +93,10 @@ def design_time_rc(model: control.StateSpace, speed_hz: float, *, k_r: float = 1
     speed_hz : float
         Nominal speed [Hz] (the delay is one period of it, rounded to ticks).
     k_r : float
-        Learning gain, > 0.
+        Learning gain, > 0 (default 0.5).
     q : sequence of float
-        Symmetric FIR coefficients (odd length), sum 1 for unit DC gain.
+        Symmetric FIR coefficients (odd length), sum 1 for unit DC gain (default
+        ``[1, 2, 3, 2, 1] / 9``).
     lead_ticks : int, optional
         Phase lead; default chosen in 0..40 to minimize the small-gain bound.
 
@@ -124,11 +130,17 @@ def design_time_rc(model: control.StateSpace, speed_hz: float, *, k_r: float = 1
     return TimeRCDesign(L, best, float(k_r), qa, bound, float(speed_hz), dt)
 
 
-def add_time_rc(b: LoopBuilder, des: TimeRCDesign, name: str, u: str, y: str) -> None:
-    """Add ``y = Q_c [z^{-(L-h)} y + k_r z^{-(L-h-m)} u]`` to a loop."""
+def add_time_rc(b: LoopBuilder, des: TimeRCDesign, name: str, u: str, y: str,
+                t_on_s: float = 0.0) -> None:
+    """Add ``y = Q_c [z^{-(L-h)} y_on + k_r z^{-(L-h-m)} u]`` to a loop.
+
+    ``y_on`` is ``y`` gated on at ``t_on_s``: before switch-on the memory loop is open (a
+    FIR of the error), so the controller does not integrate while its output is off.
+    """
     h = (len(des.q) - 1) // 2
     L, m = des.delay_ticks, des.lead_ticks
-    b.delay(f"{name}_dy", y, L - h)
+    b.gate(f"{name}_on", y, t_on_s=t_on_s)
+    b.delay(f"{name}_dy", f"{name}_on", L - h)
     b.delay(f"{name}_du", u, L - h - m)
     b.sum(f"{name}_a", [(f"{name}_dy", 1.0), (f"{name}_du", des.k_r)])
     num = des.q
@@ -155,13 +167,13 @@ def time_rc_plugin(b: LoopBuilder, table: dict, fld: str, ctx: PluginContext) ->
     try:
         model = stabilized_loop(ctx.plant.statespace(float(speed)),
                                 ctx.controller_at(float(speed)), inject=ctx.inject)
-        des = design_time_rc(model, float(speed), k_r=table.get("k_r", 1.0),
-                             q=table.get("q", (0.25, 0.5, 0.25)), lead_ticks=lead)
+        des = design_time_rc(model, float(speed), k_r=table.get("k_r", 0.5),
+                             q=table.get("q", _Q5), lead_ticks=lead)
     except ConfigError as exc:
         raise ScenarioError(f"{fld}.{exc.field}", exc.value, exc.allowed) from None
     except UnstableDesignError as exc:
         raise UnstableDesignError(f"{fld}: {exc}") from None
     name = f"plugin{ctx.index}"
-    add_time_rc(b, des, name, ctx.error, f"{name}_raw")
+    add_time_rc(b, des, name, ctx.error, f"{name}_raw", t_on_s=ctx.on_s)
     ctx.reports["time_rc"] = des.report()
     return f"{name}_raw"

@@ -223,9 +223,16 @@ def certify(prog: Program, speeds_hz: Sequence[float], *, t_on_s: float = 1e9,
     periodic = _has_angle(prog)
     periods = [event_period_ticks(s, prog.dt)[0] if periodic else 1 for s in speeds]
 
+    seen: list[tuple[np.ndarray, float]] = []
+
     def radius(s: float, t: float, p: int) -> float:
         m = monodromy_matrix(prog, s, t, p)[0] if periodic else one_step_matrix(prog, s, t)
-        return float(max(abs(np.linalg.eigvals(m)), default=0.0))
+        for m_old, r_old in seen:  # a loop that does not depend on speed: one eig is enough
+            if m_old.shape == m.shape and np.array_equal(m_old, m):
+                return r_old
+        r = float(max(abs(np.linalg.eigvals(m)), default=0.0))
+        seen.append((m, r))
+        return r
 
     r_on_p = np.array([radius(s, t_on_s, p) for s, p in zip(speeds, periods, strict=True)])
     r_off_p = np.array([radius(s, 0.0, p) for s, p in zip(speeds, periods, strict=True)])
