@@ -1,0 +1,197 @@
+"""Okada et al. angular repetitive controller: design (Eq. 6-20) and the engine block."""
+
+from __future__ import annotations
+
+import math
+
+import control
+import numpy as np
+import pytest
+
+from amblab.errors import ConfigError, UnstableDesignError
+from amblab.plants import pd_closed_loop, single_axis_plant
+from amblab.plugins.angular_rc import (
+    add_angular_rc,
+    angle_domain_model,
+    design_angular_rc,
+    event_closed_loop,
+    expanded_system,
+    riccati_gains,
+    stabilized_loop,
+)
+from amblab.sim import LoopBuilder, simulate
+from amblab.stabilizers import design_pid_eq4
+
+DT = 1e-4
+
+
+@pytest.fixture(scope="module")
+def loop_model():
+    p = single_axis_plant()
+    c1 = design_pid_eq4(4000.0, 0.0, 25.0, 2e-4, DT, sensor_gain=1000.0)
+    return p, c1, stabilized_loop(p.statespace(), c1)
+
+
+def test_stabilized_loop_matches_python_control_feedback(loop_model):
+    p, c1, m = loop_model
+    pd = control.sample_system(control.ss(p.statespace().A, p.statespace().B[:, :1],
+                                          p.statespace().C, 0), DT, method="zoh")
+    # u_r at the control: y = P/(1 + P C1) u_r  (e = -y)
+    ref = control.feedback(pd, c1, sign=-1)
+    f = np.array([1.0, 20.0, 300.0, 2000.0])
+    z = np.exp(2j * np.pi * f * DT)
+    np.testing.assert_allclose(m(z).ravel(), ref(z).ravel(), rtol=1e-9)
+
+
+def test_angle_domain_model_is_zoh_over_the_event_interval():
+    # Eq. 7-8: A~ = A/omega over Delta theta == a ZOH over T_r = 1/(N f) (python-control)
+    pc = pd_closed_loop(0.403, 2.104, 4000.0, 4000.0, 25.0, 1000.0)
+    a, b, c = angle_domain_model(pc, 20.0, 15)
+    ref = control.sample_system(control.ss(pc.A, pc.B[:, :1], pc.C, 0), 1 / 300, "zoh")
+    np.testing.assert_allclose(a, ref.A, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(b, ref.B, rtol=1e-12, atol=1e-14)
+
+
+def test_sampled_model_is_the_tick_loop_to_the_power_of_the_ticks(loop_model):
+    *_, m = loop_model
+    a, b, _ = angle_domain_model(m, 20.0, 20)          # 25 ticks per event
+    np.testing.assert_allclose(a, np.linalg.matrix_power(m.A, 25), rtol=1e-12, atol=1e-15)
+    # fractional power: 33.33 ticks (N = 15); cubed it is exactly 100 ticks
+    a15, _, _ = angle_domain_model(m, 20.0, 15)
+    np.testing.assert_allclose(np.linalg.matrix_power(a15, 3),
+                               np.linalg.matrix_power(m.A, 100), rtol=1e-9, atol=1e-12)
+    with pytest.raises(ConfigError, match="speed_hz"):
+        angle_domain_model(m, 0.0, 15)
+
+
+def test_expanded_system_reproduces_eq_14_and_15_on_a_simulated_sequence():
+    rng = np.random.default_rng(1)
+    pc = pd_closed_loop(0.403, 2.104, 4000.0, 4000.0, 25.0, 1000.0)
+    a, b, c = angle_domain_model(pc, 20.0, 15)
+    ed = rng.normal(size=(2, 1))
+    n = 15
+    phi, g = expanded_system(a, b, c, n)
+    dper = rng.normal(size=n)                    # angle-periodic disturbance d[k]
+    ur = rng.normal(size=6 * n)
+    x = np.zeros((6 * n + 1, 2))
+    for k in range(6 * n):
+        x[k + 1] = a @ x[k] + b.ravel() * ur[k] + ed.ravel() * dper[k % n]
+    e = -(x @ c.T).ravel()
+    for k in range(2 * n, 5 * n):
+        xk = np.concatenate([e[k - np.arange(n)], x[k] - x[k - n]])
+        xk1 = np.concatenate([e[k + 1 - np.arange(n)], x[k + 1] - x[k + 1 - n]])
+        np.testing.assert_allclose(xk1, phi @ xk + g.ravel() * (ur[k] - ur[k - n]),
+                                   rtol=1e-9, atol=1e-9)
+
+
+def test_riccati_gains_equal_python_control_dlqr(loop_model):
+    *_, m = loop_model
+    a, b, c = angle_domain_model(m, 20.0, 15)
+    phi, g = expanded_system(a, b, c, 15)
+    q = np.zeros_like(phi)
+    q[0, 0] = 10.0
+    f, p = riccati_gains(phi, g, q, 1.0)
+    k, s, _ = control.dlqr(phi, g, q, np.array([[1.0]]))
+    np.testing.assert_allclose(f, k, rtol=1e-6, atol=1e-9)
+    # Eq. 20 with G^T (the printed "G P Phi" has the wrong dimensions)
+    rhs = q + phi.T @ p @ phi - phi.T @ p @ g @ np.linalg.solve(1.0 + g.T @ p @ g,
+                                                                 g.T @ p @ phi)
+    np.testing.assert_allclose(p, rhs, rtol=1e-8, atol=1e-8 * np.abs(p).max())
+    with pytest.raises(ConfigError, match="h"):
+        riccati_gains(phi, g, q, 0.0)
+
+
+def test_design_of_the_paper_is_stable_and_its_memories_implement_eq_16(loop_model):
+    *_, m = loop_model
+    des = design_angular_rc(m, 20.0, 15, q_e=10.0, h=1.0)
+    assert des.spectral_radius < 1
+    # the memories + estimator as implemented, one revolution, equal the expanded loop^N
+    mono = event_closed_loop(des, des.a, des.b, des.c)
+    rho = max(abs(np.linalg.eigvals(mono)))
+    assert rho == pytest.approx(des.spectral_radius ** 15, abs=1e-9)
+    # the 1x mode converges fast: per revolution below 0.5 (-6 dB a revolution or better)
+    w = np.linalg.eigvals(des.phi - des.g @ des.f[None, :])
+    one_x = w[np.argmin(abs(np.angle(w) - 2 * np.pi / 15))]
+    assert abs(one_x) ** 15 < 0.5
+    with pytest.raises(ConfigError, match="q_e"):
+        design_angular_rc(m, 20.0, 15, q_e=-1.0)
+
+
+def test_fixed_design_is_unstable_at_low_speed_hence_the_gate(loop_model):
+    *_, m = loop_model
+    des = design_angular_rc(m, 20.0, 15)
+    per_rev = {s: max(abs(np.linalg.eigvals(des.at_speed(s, m)))) for s in (5.0, 10.0, 25.0)}
+    assert per_rev[5.0] > 1 > per_rev[10.0] and per_rev[25.0] < 1
+
+
+def _reference_rc(des, e, theta, speed, min_speed, t_on_ticks):
+    """Independent pure-Python model of the block (dicts keyed by the angle position)."""
+    n = des.n
+    out = np.zeros(len(e))
+    e_mem = {}          # angle position (encoder index mod N) -> last e recorded there
+    u_mem = {}
+    z = np.zeros(des.a.shape[0])
+    held = 0.0
+    last = math.floor(theta[0] * n / (2 * np.pi) + 1e-9) - 1
+    for k in range(len(e)):
+        idx = math.floor(theta[k] * n / (2 * np.pi) + 1e-9)
+        if abs(speed[k]) < min_speed or idx < last:
+            last = idx
+        else:
+            while last < idx:
+                last += 1
+                pos = last % n
+                if k < t_on_ticks:
+                    e_mem[pos] = e[k]
+                    u_mem[pos] = 0.0
+                    z[:] = 0.0
+                    held = 0.0
+                    continue
+                e_old = e_mem.get(pos, 0.0)
+                u_old = u_mem.get(pos, 0.0)
+                ay = -(e[k] - e_old)
+                zc = z + des.l * (ay - des.c.ravel() @ z)
+                acc = des.f_e[0] * e[k] + des.f_x @ zc
+                for i in range(1, n):
+                    acc += des.f_e[i] * e_mem.get((last - i) % n, 0.0)
+                held = u_old - acc
+                e_mem[pos], u_mem[pos] = e[k], held
+                z = des.a @ zc + des.b.ravel() * (-acc)
+        out[k] = held
+    return out
+
+
+@pytest.mark.parametrize("speed_hz, n", [(20.0, 15), (230.0, 60)])
+def test_engine_block_matches_an_independent_reference(loop_model, speed_hz, n):
+    # 230 Hz, N = 60: 1.38 events per tick (several crossings in one tick)
+    *_, m = loop_model
+    des = design_angular_rc(m, 20.0, n)
+    ticks = 3000
+    rng = np.random.default_rng(3)
+    e = rng.normal(size=ticks)
+    speed = np.full(ticks, speed_hz)
+    speed[1800:2200] = -3.0                       # a reverse spell: frozen, output held
+    theta = np.cumsum(2 * np.pi * speed * DT) - 2 * np.pi * speed[0] * DT
+    b = LoopBuilder(DT)
+    b.signal("e", 1)
+    add_angular_rc(b, des, "R", "e", "w", min_speed_hz=10.0, t_on_s=200 * DT)
+    out = simulate(b.build(), ticks, exo={"e": e}, speed_hz=speed, theta_rad=theta,
+                   record=["w"])["w"].ravel()
+    ref = _reference_rc(des, e, theta, speed, 10.0, 200)
+    np.testing.assert_allclose(out, ref, rtol=1e-10, atol=1e-10 * np.abs(ref).max())
+    assert np.all(out[1800:2200] == out[1799])     # held in reverse
+    assert np.all(out[:200] == 0.0)                 # nothing before switch-on
+
+
+def test_block_validates_its_coefficients():
+    b = LoopBuilder(DT)
+    with pytest.raises(ConfigError, match="gated"):
+        b.angle_rc("R", "e", "w", f_e=[1.0, 2.0], f_x=[], a_z=[], b_z=[], c_z=[], l_z=[],
+                   min_speed_hz=1.0, gated="maybe")
+    with pytest.raises(ConfigError, match="min_speed_hz"):
+        b.angle_rc("R", "e", "w", f_e=[1.0, 2.0], f_x=[], a_z=[], b_z=[], c_z=[], l_z=[],
+                   min_speed_hz=-1.0)
+    with pytest.raises(UnstableDesignError):
+        # h tiny and a plant whose angle-domain model has |CB| = 0 cannot be stabilized
+        phi, g = expanded_system(np.eye(1) * 1.5, np.zeros((1, 1)), np.ones((1, 1)), 4)
+        riccati_gains(phi, g, np.eye(5), 1.0)

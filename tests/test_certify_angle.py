@@ -1,0 +1,142 @@
+"""Certification of loops with rotor-angle event blocks (monodromy over the event pattern)."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+
+from amblab.errors import ConfigError, UnstableDesignError
+from amblab.plants import single_axis_plant
+from amblab.plugins.angular_rc import (
+    add_angular_rc,
+    design_angular_rc,
+    event_closed_loop,
+    stabilized_loop,
+)
+from amblab.plugins.angular_rc_design import event_intervals, implemented_models
+from amblab.sim import LoopBuilder
+from amblab.sim.certify import certify, event_period_ticks, monodromy_matrix, one_step_matrix
+from amblab.stabilizers import design_pid_eq4
+
+DT = 1e-4
+
+
+@pytest.fixture(scope="module")
+def parts():
+    p = single_axis_plant()
+    c1 = design_pid_eq4(4000.0, 0.0, 25.0, 2e-4, DT, sensor_gain=1000.0)
+    return p, c1, stabilized_loop(p.statespace(), c1)
+
+
+def _loop(p, c1, des=None, min_speed=10.0, t_on=0.0):
+    b = LoopBuilder(DT)
+    b.signal("d", 1)
+    b.plant("P", p.statespace(), u=["u", "d"], y="y")
+    b.sum("e", [("y", -1.0)])
+    b.lti("C1", c1, u="e", y="u_c")
+    if des is None:
+        b.sum("u", [("u_c", 1.0)])
+    else:
+        add_angular_rc(b, des, "R", "e", "w", min_speed_hz=min_speed, t_on_s=t_on)
+        b.sum("u", [("u_c", 1.0), ("w", 1.0)])
+    return b.build()
+
+
+def _rho(m):
+    return float(max(abs(np.linalg.eigvals(m))))
+
+
+def test_event_period():
+    assert event_period_ticks(20.0, DT) == (500, True)
+    assert event_period_ticks(15.0, DT) == (2000, True)      # 666.67 ticks a revolution
+    assert event_period_ticks(22.5, DT) == (4000, True)
+    assert event_period_ticks(0.0, DT) == (1, True)
+    assert event_intervals(20.0, 15, DT)[:3] == [34, 33, 33]
+
+
+@pytest.mark.parametrize("speed_hz, n", [(20.0, 20), (25.0, 16), (20.0, 10)])
+def test_implemented_loop_has_the_design_spectral_radius_on_whole_tick_events(parts, speed_hz,
+                                                                             n):
+    # T_r a whole number of ticks: the angle-domain model is exact, so the monodromy of the
+    # loop as implemented (read off the kernel) has the spectral radius of Phi - G F, ^N
+    p, c1, m = parts
+    des = design_angular_rc(m, speed_hz, n)
+    mono, _ = monodromy_matrix(_loop(p, c1, des), speed_hz, 1.0)
+    assert _rho(mono) == pytest.approx(des.spectral_radius ** n, abs=1e-8)
+
+
+def test_paper_case_n15_at_20hz_kernel_equals_the_event_reconstruction(parts):
+    # 33.33 ticks per event: the engine fires at 34, 33, 33 ticks. The monodromy read off the
+    # kernel equals the reconstruction from the design's matrices on that pattern (1e-8);
+    # the uniform design model differs only by the quantization of the event times.
+    p, c1, m = parts
+    des = design_angular_rc(m, 20.0, 15)
+    assert des.spectral_radius < 1
+    mono, _ = monodromy_matrix(_loop(p, c1, des), 20.0, 1.0)
+    rec = event_closed_loop(des, implemented_models(m, event_intervals(20.0, 15, DT)),
+                            c=np.asarray(m.C))
+    assert _rho(mono) == pytest.approx(_rho(rec), abs=1e-8)
+    assert _rho(mono) == pytest.approx(des.spectral_radius ** 15, abs=1e-5)
+    assert _rho(mono) < 1
+
+
+def test_frozen_block_is_an_input_not_a_mode(parts):
+    # below the minimum speed the block holds constant states: the certificate is the
+    # stabilized loop's own (one tick of the PID loop, python-control path independent)
+    p, c1, m = parts
+    des = design_angular_rc(m, 20.0, 15)
+    prog = _loop(p, c1, des)
+    cert = certify(prog, [0.0, 5.0, 20.0], t_on_s=1.0)
+    plain = _rho(one_step_matrix(_loop(p, c1), 0.0, 1.0))
+    ref = _rho(control.feedback(control.sample_system(
+        control.ss(p.statespace().A, p.statespace().B[:, :1], p.statespace().C, 0), DT),
+        c1).A)
+    assert plain == pytest.approx(ref, abs=1e-12)
+    np.testing.assert_allclose(cert.spectral_radius[:2], [ref, ref], atol=1e-12)
+    assert cert.stable and cert.period_ticks.tolist() == [1, 2000, 500]
+
+
+def test_certify_rejects_the_design_run_below_its_stable_speed(parts):
+    p, c1, m = parts
+    des = design_angular_rc(m, 20.0, 15)
+    with pytest.raises(UnstableDesignError, match="5 Hz"):
+        certify(_loop(p, c1, des, min_speed=0.0), [5.0, 20.0], t_on_s=1.0)
+    # the same verdict from the event reconstruction, without the kernel
+    assert _rho(des.at_speed(5.0, m)) > 1
+
+
+def test_before_switch_on_the_block_does_not_integrate(parts):
+    p, c1, m = parts
+    des = design_angular_rc(m, 20.0, 15)
+    cert = certify(_loop(p, c1, des, t_on=0.5), [20.0], t_on_s=0.5)
+    plain = _rho(one_step_matrix(_loop(p, c1), 20.0, 0.0))
+    assert cert.spectral_radius_off[0] == pytest.approx(plain, abs=1e-9)
+
+
+def test_one_step_matrix_still_refuses_angle_blocks(parts):
+    p, c1, m = parts
+    with pytest.raises(ConfigError, match="monodromy"):
+        one_step_matrix(_loop(p, c1, design_angular_rc(m, 20.0, 15)), 20.0, 0.0)
+
+
+def test_angle_lti_block_is_certified_by_its_monodromy():
+    # a discrete integrator-like filter x+ = 0.5 x + e on angle events, around a stable
+    # first-order loop: compare with the product of tick matrices built by hand
+    b = LoopBuilder(DT)
+    b.signal("d", 1)
+    b.plant("P", control.ss([[-50.0]], [[50.0, 0.0]], [[1.0]], [[0.0, 0.0]]), u=["u", "d"],
+            y="y")
+    b.sum("e", [("y", -1.0)])
+    b.angle_lti("A", control.ss([[0.5]], [[1.0]], [[0.2]], [[0.0]], 1.0), u="e", y="u",
+                events_per_rev=4, min_speed_hz=1.0)
+    prog = b.build()
+    mono, states = monodromy_matrix(prog, 25.0, 0.0)         # 400 ticks a rev, 100 an event
+    phi, gam = np.exp(-50 * DT), 1 - np.exp(-50 * DT)
+    # by hand on [plant x, filter x, held output]: event tick (output from the old filter
+    # state, then x_A <- 0.5 x_A + e with e = -x_P; the plant sees the new output this tick)
+    ev = np.array([[phi, gam * 0.2, 0.0], [-1.0, 0.5, 0.0], [0.0, 0.2, 0.0]])
+    plain = np.array([[phi, 0.0, gam], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    ref = np.linalg.matrix_power(np.linalg.matrix_power(plain, 99) @ ev, 4)
+    assert _rho(mono) == pytest.approx(_rho(ref), abs=1e-10)
+    assert len(states) == 4    # plant x, held u of the plant, filter x, held output
