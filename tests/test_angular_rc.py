@@ -124,7 +124,7 @@ def test_fixed_design_is_unstable_at_low_speed_hence_the_gate(loop_model):
     assert per_rev[5.0] > 1 > per_rev[10.0] and per_rev[25.0] < 1
 
 
-def _reference_rc(des, e, theta, speed, min_speed, t_on_ticks):
+def _reference_rc(des, e, theta, speed, min_speed, t_on_ticks, hold):
     """Independent pure-Python model of the block (dicts keyed by the angle position)."""
     n = des.n
     out = np.zeros(len(e))
@@ -137,6 +137,7 @@ def _reference_rc(des, e, theta, speed, min_speed, t_on_ticks):
         idx = math.floor(theta[k] * n / (2 * np.pi) + 1e-9)
         if abs(speed[k]) < min_speed or idx < last:
             last = idx
+            held = held if hold else 0.0
         else:
             while last < idx:
                 last += 1
@@ -150,7 +151,7 @@ def _reference_rc(des, e, theta, speed, min_speed, t_on_ticks):
                 e_old = e_mem.get(pos, 0.0)
                 u_old = u_mem.get(pos, 0.0)
                 ay = -(e[k] - e_old)
-                zc = z + des.l * (ay - des.c.ravel() @ z)
+                zc = z + des.obs_gain * (ay - des.c.ravel() @ z)
                 acc = des.f_e[0] * e[k] + des.f_x @ zc
                 for i in range(1, n):
                     acc += des.f_e[i] * e_mem.get((last - i) % n, 0.0)
@@ -161,8 +162,8 @@ def _reference_rc(des, e, theta, speed, min_speed, t_on_ticks):
     return out
 
 
-@pytest.mark.parametrize("speed_hz, n", [(20.0, 15), (230.0, 60)])
-def test_engine_block_matches_an_independent_reference(loop_model, speed_hz, n):
+@pytest.mark.parametrize("speed_hz, n, gated", [(20.0, 15, "hold"), (230.0, 60, "zero")])
+def test_engine_block_matches_an_independent_reference(loop_model, speed_hz, n, gated):
     # 230 Hz, N = 60: 1.38 events per tick (several crossings in one tick)
     *_, m = loop_model
     des = design_angular_rc(m, 20.0, n)
@@ -174,12 +175,13 @@ def test_engine_block_matches_an_independent_reference(loop_model, speed_hz, n):
     theta = np.cumsum(2 * np.pi * speed * DT) - 2 * np.pi * speed[0] * DT
     b = LoopBuilder(DT)
     b.signal("e", 1)
-    add_angular_rc(b, des, "R", "e", "w", min_speed_hz=10.0, t_on_s=200 * DT)
+    add_angular_rc(b, des, "R", "e", "w", min_speed_hz=10.0, t_on_s=200 * DT, gated=gated)
     out = simulate(b.build(), ticks, exo={"e": e}, speed_hz=speed, theta_rad=theta,
                    record=["w"])["w"].ravel()
-    ref = _reference_rc(des, e, theta, speed, 10.0, 200)
+    ref = _reference_rc(des, e, theta, speed, 10.0, 200, gated == "hold")
     np.testing.assert_allclose(out, ref, rtol=1e-10, atol=1e-10 * np.abs(ref).max())
-    assert np.all(out[1800:2200] == out[1799])     # held in reverse
+    held = out[1799] if gated == "hold" else 0.0
+    assert np.all(out[1800:2200] == held)           # held or 0 in reverse
     assert np.all(out[:200] == 0.0)                 # nothing before switch-on
 
 

@@ -11,8 +11,8 @@ control after C1). ``table`` holds the plug-in's own keys (the runner strips
 
 from collections.abc import Callable
 
-from .context import COMMON_PLUGIN_KEYS, INJECT_POINTS, PluginContext
 from .angular_rc import angular_rc_plugin
+from .context import COMMON_PLUGIN_KEYS, INJECT_POINTS, PluginContext
 from .lti import lti_plugin
 from .time_rc import time_rc_plugin
 

@@ -14,13 +14,16 @@ Scenario keys (``[[plugin]] type = "angular_rc"``; the paper's structure is
 ``q_e``, ``h``      weights ``Q(1,1)`` and ``h`` of Eq. 17 (default 10 and 1, the paper's)
 ``q_x``             diagonal weights on ``alpha x`` (default none)
 ``min_speed_hz``    below it (and in reverse) nothing is learned (default ``speed_hz / 2``)
-``gated``           output below ``min_speed_hz`` / in reverse: ``"hold"`` (default) or ``"zero"``
+``gated``           output below ``min_speed_hz`` / in reverse: ``"zero"`` (default) or ``"hold"``
 ``observer_ratio``  speed of the ``alpha x`` estimator (default 1e6)
 
 Below the minimum speed or in reverse rotation (Eq. 6 needs ``omega > 0``) the block does not
-fire: no learning, memories kept and still aligned to the angle (indexing by ``k mod N``),
-output held (a constant: the loop stays the stabilized loop under a constant input). The
-event counter follows the angle, so resuming forward rotation causes no burst.
+fire: no learning, memories kept and still aligned to the angle (indexing by ``k mod N``). Its
+output is 0 by default (``gated = "zero"``: the loop is the certified stabilized loop, and at
+a stop, where an unbalance force vanishes, no stale correction is left as a static error) or
+held at its last value (``"hold"``: keeps a learned static correction, e.g. of a constant
+force, at the price of a static error ``G(1) u_r`` when the correction was a harmonic one).
+The event counter follows the angle, so resuming forward rotation causes no burst.
 """
 
 from __future__ import annotations
@@ -61,11 +64,11 @@ _KEYS = ("n", "speed_hz", "q_e", "h", "q_x", "min_speed_hz", "gated", "observer_
 
 
 def add_angular_rc(b: LoopBuilder, des: AngularRCDesign, name: str, u: str, y: str, *,
-                   min_speed_hz: float, t_on_s: float = 0.0, gated: str = "hold") -> None:
+                   min_speed_hz: float, t_on_s: float = 0.0, gated: str = "zero") -> None:
     """Add the block of a design to a loop (Python API; the plug-in calls it)."""
     b.angle_rc(name, u, y, f_e=des.f_e, f_x=des.f_x, a_z=des.a, b_z=des.b.ravel(),
-               c_z=des.c.ravel(), l_z=des.l, min_speed_hz=min_speed_hz, t_on_s=t_on_s,
-               gated=gated)
+               c_z=des.c.ravel(), l_z=des.obs_gain, min_speed_hz=min_speed_hz,
+               t_on_s=t_on_s, gated=gated)
 
 
 def _num(table: dict, key: str, fld: str, default, *, positive=True) -> float:
@@ -99,7 +102,7 @@ def angular_rc_plugin(b: LoopBuilder, table: dict, fld: str, ctx: PluginContext)
         raise ScenarioError(f"{fld}.n", n, "an integer number of samples per revolution >= 2")
     speed = _num(table, "speed_hz", fld, None)
     min_speed = _num(table, "min_speed_hz", fld, 0.5 * speed, positive=False)
-    gated = table.get("gated", "hold")
+    gated = table.get("gated", "zero")
     if gated not in ("hold", "zero"):
         raise ScenarioError(f"{fld}.gated", gated, '"hold" or "zero"')
     q_x = table.get("q_x")

@@ -192,7 +192,7 @@ def riccati_gains(phi: np.ndarray, g: np.ndarray, q: np.ndarray, h: float):
 
 
 def observer_gain(a: np.ndarray, c: np.ndarray, ratio: float = 1e6) -> np.ndarray:
-    """Current-estimator gain ``L`` for ``alpha x`` (steady-state Kalman, ``W = I``, ``V = 1/ratio``).
+    """Current-estimator gain ``L`` for ``alpha x`` (Kalman, ``W = I``, ``V = 1/ratio``).
 
     The estimate is ``x^[k] = x^-[k] + L (alpha y[k] - C x^-[k])``; its error obeys
     ``(I - L C) A``. Large ``ratio`` [1/V^2] gives a fast (near dead-beat) estimator.
@@ -222,7 +222,7 @@ class AngularRCDesign:
         State weight (Eq. 17); ``h`` the weight on ``alpha u_r``.
     f : ndarray
         Gains ``[f_0 .. f_{N-1}, f_x]`` (Eq. 18-19), shape (N + n_x,).
-    l : ndarray
+    obs_gain : ndarray
         Current-estimator gain for ``alpha x`` (shape (n_x,)).
     p : ndarray
         Riccati solution (Eq. 20).
@@ -238,7 +238,7 @@ class AngularRCDesign:
     q: np.ndarray
     h: float
     f: np.ndarray
-    l: np.ndarray
+    obs_gain: np.ndarray
     p: np.ndarray = field(repr=False)
     model: str = "sampled"
 
@@ -261,8 +261,8 @@ class AngularRCDesign:
     def observer_radius(self) -> float:
         """Spectral radius of the estimator error dynamics ``(I - L C) A``."""
         nx = self.a.shape[0]
-        return float(max(abs(np.linalg.eigvals((np.eye(nx) - np.outer(self.l, self.c))
-                                                @ self.a))))
+        lc = np.outer(self.obs_gain, self.c)
+        return float(max(abs(np.linalg.eigvals((np.eye(nx) - lc) @ self.a))))
 
     def at_speed(self, speed_hz: float, model: control.StateSpace) -> np.ndarray:
         """Expanded closed loop of these gains on the plant sampled at another speed."""
@@ -401,7 +401,7 @@ def event_closed_loop(des: AngularRCDesign, a, b=None, c=None) -> np.ndarray:
     dim = nx + 2 * n + nz
     ix = slice(0, nx)
     mono = np.eye(dim)
-    lc = np.outer(des.l, des.c)
+    lc = np.outer(des.obs_gain, des.c)
     for ev_i, (a, b) in enumerate(models):
         s = ev_i % n
         ev = np.zeros((dim, dim))
@@ -414,7 +414,7 @@ def event_closed_loop(des: AngularRCDesign, a, b=None, c=None) -> np.ndarray:
         u_old[nx + n + s] = 1.0
         zc = np.zeros((nz, dim))                            # current estimate of alpha x
         zc[:, nx + 2 * n:] = np.eye(nz) - lc
-        zc += np.outer(des.l, -(e_now - e_old))             # alpha y = -alpha e
+        zc += np.outer(des.obs_gain, -(e_now - e_old))          # alpha y = -alpha e
         acc = des.f_e[0] * e_now + des.f_x @ zc
         for i in range(1, n):
             acc = acc.copy()

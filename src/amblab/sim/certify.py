@@ -119,13 +119,13 @@ def monodromy_matrix(prog: Program, speed_hz: float, t_s: float,
                   np.zeros(0, np.int64), np.zeros((n_ticks, 0)), scratch, 0)
         m[:, col] = sim.state
     m = m[lin, :]
-    # states of angle blocks that did not move at all (frozen below their minimum speed)
+    # states of angle blocks that did not move at all (frozen below their minimum speed):
+    # a row e_j^T makes M block-triangular, eig(M) = {1} + eig(rest), and x_j a constant
+    # input of the rest, so it is left out
     pos = {int(i): c for c, i in enumerate(lin)}
-    frozen = []
-    for a_, b_ in _angle_states(prog):
-        rows = [pos[i] for i in range(a_, b_) if i in pos]
-        if rows and all(np.array_equal(m[r], np.eye(len(lin))[r]) for r in rows):
-            frozen.extend(rows)
+    eye = np.eye(len(lin))
+    frozen = [pos[i] for a_, b_ in _angle_states(prog) for i in range(a_, b_)
+              if i in pos and np.array_equal(m[pos[i]], eye[pos[i]])]
     keep = np.array([c for c in range(len(lin)) if c not in set(frozen)], np.int64)
     return m[np.ix_(keep, keep)], lin[keep]
 

@@ -409,7 +409,7 @@ class LoopBuilder:
         self._add(BlockSpec("sched_lti", name, u, y, {"grid": [g for g, _ in pairs],
                                                       "systems": [s for _, s in pairs]}))
     def angle_rc(self, name: str, u: str, y: str, *, f_e, f_x, a_z, b_z, c_z, l_z,
-                 min_speed_hz: float, t_on_s: float = 0.0, gated: str = "hold") -> None:
+                 min_speed_hz: float, t_on_s: float = 0.0, gated: str = "zero") -> None:
         """Angular repetitive controller (Okada et al. Eq. 16-18) on rotor-angle events.
 
         SISO. At each crossing of ``2 pi / N`` (encoder index ``k``, slot ``s = k mod N``):
@@ -418,7 +418,7 @@ class LoopBuilder:
         estimate of ``alpha x`` (gain ``l_z`` on ``alpha y = -(e - E[s])``, model
         ``a_z, b_z, c_z``). Output held between events. Before ``t_on_s`` it only records
         ``E`` (output 0). Below ``min_speed_hz`` or in reverse nothing is learned, the
-        memories keep their angle alignment and the output is held (``gated="hold"``) or 0.
+        memories keep their angle alignment and the output is 0 (``gated="zero"``) or held.
         """
         d = angle_rc_data(name, f_e, f_x, a_z, b_z, c_z, l_z, min_speed_hz, t_on_s, gated)
         self._add(BlockSpec("angle_rc", name, [u], y, d))
