@@ -251,5 +251,6 @@ def test_every_builtin_example_runs(name, tmp_path):
         assert set(w["signals"]) == set(scn["analysis"]["signals"])
     with h5py.File(out / "results.h5", "r") as f:
         assert f["signals/y"].dtype == np.float64
+        n_ch = len(f["signals/y"].attrs["channels"])     # 4 for the MBC500, 1 for Okada
         assert f["signals/y"].shape == (round(scn["simulation"]["duration_s"] /
-                                              scn["simulation"]["dt_s"]), 4)
+                                              scn["simulation"]["dt_s"]), n_ch)

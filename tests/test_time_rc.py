@@ -54,19 +54,20 @@ def _loop(p, c1, des, t_on=0.0):
 
 def test_time_rc_loop_engine_equals_python_control_and_is_certified(parts):
     p, c1, m = parts
-    des = design_time_rc(m, 20.0)
-    assert des.delay_ticks == 500 and des.bound < 1
+    assert design_time_rc(m, 20.0).delay_ticks == 500
+    des = design_time_rc(m, 200.0)        # 50 ticks: a python-control model of ~70 states
+    assert des.delay_ticks == 50 and des.bound < 1
     prog = _loop(p, c1, des)
-    n = 3000
+    n = 1500
     k = np.arange(n)
-    d = 0.06 * np.cos(2 * np.pi * 20.0 * k * DT)
+    d = 0.06 * np.cos(2 * np.pi * 200.0 * k * DT)
     out = simulate(prog, n, exo={"d": d}, record=["y", "w"])
     ref = lti_response(prog, {"d": d}, outputs=["y", "w"])
     np.testing.assert_allclose(out["y"], ref["y"], rtol=1e-9, atol=1e-12)
-    cert = certify(prog, [20.0])
+    cert = certify(prog, [200.0])
     assert cert.stable
     # not integrating before switch-on: the gated-off loop is the PD loop (radius < 1)
-    cert_off = certify(_loop(p, c1, des, t_on=1.0), [20.0], t_on_s=1.0)
+    cert_off = certify(_loop(p, c1, des, t_on=1.0), [200.0], t_on_s=1.0)
     assert cert_off.spectral_radius_off[0] < 1
 
 

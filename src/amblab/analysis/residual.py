@@ -3,8 +3,9 @@
 An angle-sampled controller with ``N`` samples per revolution drives a staircase: besides the
 1x correction it injects orders ``k N +/- 1``. :func:`residual_harmonics_table` reports, per
 analysis window and summarized signal, the 1x amplitude, the RMS left after removing the mean
-and the 1x fit, and the largest harmonic among orders 2 .. ``max_order`` (least squares over
-whole revolutions, :func:`amblab.analysis.harmonics.harmonics`). Registered in
+and the 1x fit (:func:`amblab.analysis.harmonics.harmonics`), and the largest harmonic among orders
+2 .. ``max_order`` (projections over whole revolutions: exact DFT sums at constant speed, with
+leakage in a speed ramp). Registered in
 :data:`amblab.analysis.tables.TABLES` as ``"residual_harmonics"``.
 """
 
@@ -23,9 +24,14 @@ MAX_ORDER = 130  # orders 2..130: the N +/- 1 and 2N +/- 1 of N = 60
 
 def _one(x: np.ndarray, theta: np.ndarray, max_order: int, stair: list[int]) -> dict:
     orders = np.arange(1, max_order + 1, dtype=float)
-    c = harmonics(x, theta, orders)
+    c1 = harmonics(x, theta, [1.0])[0]
+    # orders 2..max_order by projection on exp(-j n theta) over the whole revolutions (exact
+    # DFT sums at constant speed; a least-squares fit of 260 columns would cost ~1000x more)
+    xc = x - np.mean(x)
+    c = 2.0 * (np.exp(-1j * np.outer(orders, theta)) @ xc) / len(x)
+    c[0] = c1
     a = np.abs(c)
-    fit1 = np.real(c[0] * np.exp(1j * theta))
+    fit1 = np.real(c1 * np.exp(1j * theta))
     res = x - np.mean(x) - fit1
     k = int(np.argmax(a[1:])) + 1
     out = {"amplitude_1x": float(a[0]), "residual_rms": float(np.sqrt(np.mean(res ** 2))),
