@@ -1,0 +1,72 @@
+"""Cost of the Okada blocks: wall time per simulated second of the single-axis loop.
+
+Loops (10 kHz, 20 Hz constant speed, each simulated for ``--seconds``): the PD of Eq. 4 alone
+(baseline), plus the angular repetitive controller with N = 15 and N = 60 (angle events inside
+the fixed-rate loop), plus the time-domain repetitive controller (two 500-tick delay lines).
+Also the certification cost (monodromy of the angle loops over one revolution, one-step matrix
+of the time-RC loop with its ~1000 states). Best of ``--repeats``; ratios to the PD baseline
+measured in the same run. Run: ``python benchmarks/okada.py [--seconds 10] [--repeats 3]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from amblab.runner import build_loop
+from amblab.scenario import example_text, load_scenario
+from amblab.sim import simulate
+from amblab.sim.certify import certify
+
+BASE = example_text("okada-turn-on").split("[[variant]]")[0]
+PLUGIN = BASE[BASE.index("[[plugin]]"):BASE.index("[analysis]")]
+TIME_RC = """[[plugin]]
+type = "time_rc"
+inject = "error"
+on_s = 0.5
+speed_hz = 20.0
+"""
+
+
+def _scenario(plugin: str, seconds: float):
+    text = BASE.replace(PLUGIN, plugin).replace("duration_s = 2.0", f"duration_s = {seconds}")
+    return load_scenario(text)
+
+
+def _best(fn, repeats: int) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    cases = {"PD only (baseline)": "", "angular RC N=15": PLUGIN,
+             "angular RC N=60": PLUGIN.replace("n = 15", "n = 60"), "time RC L=500": TIME_RC}
+    rows = []
+    for label, plug in cases.items():
+        scn = _scenario(plug, args.seconds)
+        loop = build_loop(scn)
+        def sim(loop=loop, scn=scn):
+            simulate(loop.program, scn.n_steps, exo=loop.exo, speed_hz=loop.speed_hz,
+                     theta_rad=loop.theta_rad, record=["y"])
+        sim()  # compile / warm up
+        wall = _best(sim, args.repeats) / args.seconds
+        cert = _best(lambda loop=loop: certify(loop.program, [20.0], t_on_s=0.5), 1)
+        rows.append((label, wall, cert, len(loop.program.arrays["state0"])))
+    base = rows[0][1]
+    print(f"{'loop':22s} {'ms / sim s':>11s} {'x PD':>6s} {'certify s':>10s} {'states':>7s}")
+    for label, wall, cert, n in rows:
+        print(f"{label:22s} {1e3 * wall:11.2f} {wall / base:6.2f} {cert:10.3f} {n:7d}")
+
+
+if __name__ == "__main__":
+    main()
