@@ -197,3 +197,14 @@ def test_block_validates_its_coefficients():
         # h tiny and a plant whose angle-domain model has |CB| = 0 cannot be stabilized
         phi, g = expanded_system(np.eye(1) * 1.5, np.zeros((1, 1)), np.ones((1, 1)), 4)
         riccati_gains(phi, g, np.eye(5), 1.0)
+
+
+def test_pid_integrator_cancels_the_dc_mode_and_is_refused():
+    # K_i = 0.35 (the paper's PID): zero DC gain from u_r to y, the DC mode of alpha is
+    # uncontrollable (the loop would sit at |z| = 1): refused with the reason
+    p = single_axis_plant()
+    c1 = design_pid_eq4(4000.0, 0.35, 25.0, 2e-4, DT, sensor_gain=1000.0)
+    m = stabilized_loop(p.statespace(), c1)
+    assert abs(control.dcgain(m)) < 1e-12
+    with pytest.raises(UnstableDesignError, match="integrator"):
+        design_angular_rc(m, 20.0, 15)

@@ -311,11 +311,21 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
     Raises
     ------
     UnstableDesignError
-        If ``Phi - G F`` is not stable.
+        If ``Phi - G F`` is not stable, or the stabilized loop has zero DC gain (an
+        integrating stabilizer cancels the DC pole of ``1/alpha``: not supported).
     """
     a, b, c = angle_domain_model(model, speed_hz, n)
     n = int(n)
     nx = a.shape[0]
+    eye = np.eye(nx)
+    dc = (c @ np.linalg.lstsq(eye - a, b, rcond=None)[0]).item() if \
+        np.min(np.abs(np.linalg.eigvals(a) - 1)) > 1e-12 else 0.0
+    if abs(dc) < 1e-9 * max(1.0, float(np.abs(c).max() * np.abs(b).max())):
+        raise UnstableDesignError(
+            "the stabilized loop has zero DC gain from u_r to y (an integrator in the "
+            "stabilizer): it cancels the repetitive controller's DC mode (alpha = 1 - z^-N "
+            "has a pole at z = 1), which is then uncontrollable and the loop sits at |z| = 1; "
+            "use a PD stabilizer (ki = 0, as in Okada et al. Figs. 6-7)")
     phi, g = expanded_system(a, b, c, n)
     if q is None:
         qm = np.zeros((n + nx, n + nx))
