@@ -148,12 +148,16 @@ def _reference_rc(des, e, theta, speed, min_speed, t_on_ticks, hold):
                     z[:] = 0.0
                     held = 0.0
                     continue
-                e_old = e_mem.get(pos, 0.0)
-                u_old = u_mem.get(pos, 0.0)
+                if des.dc:
+                    e_old = e_mem.get(pos, 0.0)
+                    u_old = u_mem.get(pos, 0.0)
+                else:   # beta: sums over the other angle positions of the revolution
+                    e_old = -sum(v for q, v in e_mem.items() if q != pos)
+                    u_old = -sum(v for q, v in u_mem.items() if q != pos)
                 ay = -(e[k] - e_old)
                 zc = z + des.obs_gain * (ay - des.c.ravel() @ z)
                 acc = des.f_e[0] * e[k] + des.f_x @ zc
-                for i in range(1, n):
+                for i in range(1, des.n_e):
                     acc += des.f_e[i] * e_mem.get((last - i) % n, 0.0)
                 held = u_old - acc
                 e_mem[pos], u_mem[pos] = e[k], held
@@ -199,12 +203,40 @@ def test_block_validates_its_coefficients():
         riccati_gains(phi, g, np.eye(5), 1.0)
 
 
-def test_pid_integrator_cancels_the_dc_mode_and_is_refused():
-    # K_i = 0.35 (the paper's PID): zero DC gain from u_r to y, the DC mode of alpha is
-    # uncontrollable (the loop would sit at |z| = 1): refused with the reason
+def test_pid_integrator_needs_the_dc_free_internal_model(loop_model):
+    # K_i = 0.35 (the paper's PID): zero DC gain from u_r to y, the DC mode of 1/alpha is
+    # uncontrollable (the loop would sit at |z| = 1): "alpha" is refused with the reason,
+    # "auto" takes (1 - z^-N)/(1 - z^-1), whose implemented memories equal its Eq. 16 analogue
     p = single_axis_plant()
     c1 = design_pid_eq4(4000.0, 0.35, 25.0, 2e-4, DT, sensor_gain=1000.0)
     m = stabilized_loop(p.statespace(), c1)
     assert abs(control.dcgain(m)) < 1e-12
     with pytest.raises(UnstableDesignError, match="integrator"):
-        design_angular_rc(m, 20.0, 15)
+        design_angular_rc(m, 20.0, 15, internal_model="alpha")
+    des = design_angular_rc(m, 20.0, 15)
+    assert not des.dc and len(des.f_e) == 14 and des.spectral_radius < 1
+    mono = event_closed_loop(des, des.a, des.b, des.c)
+    assert max(abs(np.linalg.eigvals(mono))) == pytest.approx(des.spectral_radius ** 15,
+                                                              abs=1e-9)
+    # the DC-free model on the PD loop is a valid design as well (no DC rejection by the RC)
+    pd = design_angular_rc(loop_model[2], 20.0, 15, internal_model="no_dc")
+    assert pd.spectral_radius < 1
+    with pytest.raises(ConfigError, match="internal_model"):
+        design_angular_rc(m, 20.0, 15, internal_model="beta")
+
+
+def test_dc_free_block_matches_the_independent_reference():
+    p = single_axis_plant()
+    c1 = design_pid_eq4(4000.0, 0.35, 25.0, 2e-4, DT, sensor_gain=1000.0)
+    des = design_angular_rc(stabilized_loop(p.statespace(), c1), 20.0, 15)
+    ticks = 2500
+    e = np.random.default_rng(5).normal(size=ticks)
+    speed = np.full(ticks, 20.0)
+    theta = np.cumsum(2 * np.pi * speed * DT) - 2 * np.pi * 20.0 * DT
+    b = LoopBuilder(DT)
+    b.signal("e", 1)
+    add_angular_rc(b, des, "R", "e", "w", min_speed_hz=10.0, t_on_s=300 * DT)
+    out = simulate(b.build(), ticks, exo={"e": e}, speed_hz=speed, theta_rad=theta,
+                   record=["w"])["w"].ravel()
+    ref = _reference_rc(des, e, theta, speed, 10.0, 300, False)
+    np.testing.assert_allclose(out, ref, rtol=1e-10, atol=1e-10 * np.abs(ref).max())

@@ -93,6 +93,15 @@ def test_turn_on_at_20hz_falls_40db_within_10_revolutions_without_more_control(t
     assert max(cert["spectral_radius"]) < 1
 
 
+def test_pid_case_of_fig_8_also_falls_40db(turn_on):
+    pid = turn_on.variants["PID, N = 15"]
+    assert pid.meta["plugin_reports"][0]["angular_rc"]["internal_model"] == "no_dc"
+    drop = _db(turn_on, "PID, N = 15", "after 10 rev", "y", "x", 1) - \
+        _db(turn_on, "PID, N = 15", "before", "y", "x", 1)
+    assert drop < -40
+    assert max(pid.meta["certificate"]["spectral_radius"]) < 1
+
+
 def test_residual_higher_harmonics_fall_as_n_grows(turn_on):
     runs = {"N = 15": 15, "N = 30": 30, "N = 60": 60}
     stair, resid = [], []

@@ -16,6 +16,9 @@ Scenario keys (``[[plugin]] type = "angular_rc"``; the paper's structure is
 ``min_speed_hz``    below it (and in reverse) nothing is learned (default ``speed_hz / 2``)
 ``gated``           output below ``min_speed_hz`` / in reverse: ``"zero"`` (default) or ``"hold"``
 ``observer_ratio``  speed of the ``alpha x`` estimator (default 1e6)
+``internal_model``  ``"auto"`` (default), ``"alpha"`` (the paper's ``1 - z^-N``) or ``"no_dc"``
+                    (``(1 - z^-N)/(1 - z^-1)``; chosen by ``"auto"`` when the stabilizer has an
+                    integrator, which cancels the DC mode of ``1/alpha``)
 
 Below the minimum speed or in reverse rotation (Eq. 6 needs ``omega > 0``) the block does not
 fire: no learning, memories kept and still aligned to the angle (indexing by ``k mod N``). Its
@@ -60,7 +63,8 @@ __all__ = [
     "stabilized_loop",
 ]
 
-_KEYS = ("n", "speed_hz", "q_e", "h", "q_x", "min_speed_hz", "gated", "observer_ratio")
+_KEYS = ("n", "speed_hz", "q_e", "h", "q_x", "min_speed_hz", "gated", "observer_ratio",
+         "internal_model")
 
 
 def add_angular_rc(b: LoopBuilder, des: AngularRCDesign, name: str, u: str, y: str, *,
@@ -68,7 +72,7 @@ def add_angular_rc(b: LoopBuilder, des: AngularRCDesign, name: str, u: str, y: s
     """Add the block of a design to a loop (Python API; the plug-in calls it)."""
     b.angle_rc(name, u, y, f_e=des.f_e, f_x=des.f_x, a_z=des.a, b_z=des.b.ravel(),
                c_z=des.c.ravel(), l_z=des.obs_gain, min_speed_hz=min_speed_hz,
-               t_on_s=t_on_s, gated=gated)
+               t_on_s=t_on_s, gated=gated, dc=des.dc)
 
 
 def _num(table: dict, key: str, fld: str, default, *, positive=True) -> float:
@@ -111,7 +115,8 @@ def angular_rc_plugin(b: LoopBuilder, table: dict, fld: str, ctx: PluginContext)
                                 inject=ctx.inject)
         des = design_angular_rc(model, speed, n, q_e=_num(table, "q_e", fld, 10.0),
                                 h=_num(table, "h", fld, 1.0), q_x=q_x,
-                                observer_ratio=_num(table, "observer_ratio", fld, 1e6))
+                                observer_ratio=_num(table, "observer_ratio", fld, 1e6),
+                                internal_model=table.get("internal_model", "auto"))
     except ConfigError as exc:
         raise ScenarioError(f"{fld}.{exc.field}", exc.value, exc.allowed) from None
     except UnstableDesignError as exc:

@@ -149,22 +149,32 @@ def angle_domain_model(model: control.StateSpace, speed_hz: float, n: int):
     return ad, bd, c
 
 
-def expanded_system(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: int):
+def expanded_system(a: np.ndarray, b: np.ndarray, c: np.ndarray, n: int, dc: bool = True):
     """Eq. 16: ``X[k+1] = Phi X[k] + G alpha u_r[k]``, ``X = [e[k] .. e[k-N+1], alpha x[k]]``.
 
     Row 1 is Eq. 14 with ``alpha r = alpha d = 0``: ``e[k+1] = e[k-N+1] - C A alpha x[k] -
     C B alpha u_r[k]``; rows 2..N shift the error memory; the last block is Eq. 15.
+
+    ``dc=False``: the DC-free internal model ``beta = (1 - z^-N)/(1 - z^-1) = sum_{i<N} z^-i``
+    (for a stabilizer with an integrator, which already rejects the DC part): ``X = [e[k] ..
+    e[k-N+2], beta x~[k]]`` and ``e[k+1] = -sum_{i=1}^{N-1} e[k+1-i] - C A beta x~[k] -
+    C B beta u_r[k]``, where ``beta x~`` is ``beta x`` less its constant part (which the
+    integrator makes invisible at the output).
     """
     nx = a.shape[0]
-    phi = np.zeros((n + nx, n + nx))
-    phi[0, n - 1] = 1.0
-    phi[0, n:] = -(c @ a).ravel()
-    for i in range(1, n):
+    m = n if dc else n - 1
+    phi = np.zeros((m + nx, m + nx))
+    if dc:
+        phi[0, n - 1] = 1.0
+    else:
+        phi[0, :m] = -1.0
+    phi[0, m:] = -(c @ a).ravel()
+    for i in range(1, m):
         phi[i, i - 1] = 1.0
-    phi[n:, n:] = a
-    g = np.zeros((n + nx, 1))
+    phi[m:, m:] = a
+    g = np.zeros((m + nx, 1))
     g[0, 0] = -(c @ b).item()
-    g[n:, :] = b
+    g[m:, :] = b
     return phi, g
 
 
@@ -241,16 +251,22 @@ class AngularRCDesign:
     obs_gain: np.ndarray
     p: np.ndarray = field(repr=False)
     model: str = "sampled"
+    dc: bool = True
+
+    @property
+    def n_e(self) -> int:
+        """Number of error-memory states (``N``, or ``N - 1`` for the DC-free model)."""
+        return self.n if self.dc else self.n - 1
 
     @property
     def f_e(self) -> np.ndarray:
-        """Gains on the error memory ``f_0 .. f_{N-1}``."""
-        return self.f[: self.n]
+        """Gains on the error memory ``f_0 .. f_{N-1}`` (``f_{N-2}`` for the DC-free model)."""
+        return self.f[: self.n_e]
 
     @property
     def f_x(self) -> np.ndarray:
         """Gain on ``alpha x``."""
-        return self.f[self.n :]
+        return self.f[self.n_e :]
 
     @property
     def spectral_radius(self) -> float:
@@ -272,6 +288,7 @@ class AngularRCDesign:
     def report(self) -> dict:
         """JSON-able summary (for ``summary.json``)."""
         return {"n": self.n, "speed_hz": self.speed_hz, "h": self.h, "model": self.model,
+                "internal_model": "alpha" if self.dc else "no_dc",
                 "q_e": float(self.q[0, 0]),
                 "spectral_radius_expanded": self.spectral_radius,
                 "spectral_radius_per_rev": self.spectral_radius ** self.n,
@@ -281,7 +298,8 @@ class AngularRCDesign:
 
 def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
                       q_e: float = 10.0, h: float = 1.0, q_x=None, q=None,
-                      observer_ratio: float = 1e6, name: str = "sampled") -> AngularRCDesign:
+                      observer_ratio: float = 1e6, name: str = "sampled",
+                      internal_model: str = "auto") -> AngularRCDesign:
     """Design the controller of Okada et al. (Eq. 6-20) at a design speed.
 
     Parameters
@@ -303,6 +321,10 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
         Full ``Q`` of shape (N + n_x, N + n_x); overrides ``q_e`` and ``q_x``.
     observer_ratio : float
         See :func:`observer_gain`.
+    internal_model : {"auto", "alpha", "no_dc"}
+        ``"alpha"``: the paper's ``1 - z^-N``; ``"no_dc"``: ``(1 - z^-N)/(1 - z^-1)``, for a
+        stabilizer with an integrator (zero DC gain from ``u_r`` to ``y``, which makes the DC
+        mode of ``1/alpha`` uncontrollable); ``"auto"``: ``"no_dc"`` exactly then.
 
     Returns
     -------
@@ -320,15 +342,20 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
     eye = np.eye(nx)
     dc = (c @ np.linalg.lstsq(eye - a, b, rcond=None)[0]).item() if \
         np.min(np.abs(np.linalg.eigvals(a) - 1)) > 1e-12 else 0.0
-    if abs(dc) < 1e-9 * max(1.0, float(np.abs(c).max() * np.abs(b).max())):
+    zero_dc = abs(dc) < 1e-9 * max(1.0, float(np.abs(c).max() * np.abs(b).max()))
+    if internal_model not in ("auto", "alpha", "no_dc"):
+        raise ConfigError("internal_model", internal_model, '"auto", "alpha" or "no_dc"')
+    if internal_model == "alpha" and zero_dc:
         raise UnstableDesignError(
             "the stabilized loop has zero DC gain from u_r to y (an integrator in the "
             "stabilizer): it cancels the repetitive controller's DC mode (alpha = 1 - z^-N "
             "has a pole at z = 1), which is then uncontrollable and the loop sits at |z| = 1; "
-            "use a PD stabilizer (ki = 0, as in Okada et al. Figs. 6-7)")
-    phi, g = expanded_system(a, b, c, n)
+            'use internal_model = "no_dc" (or "auto"), or a PD stabilizer (ki = 0)')
+    with_dc = internal_model == "alpha" or (internal_model == "auto" and not zero_dc)
+    phi, g = expanded_system(a, b, c, n, dc=with_dc)
+    m_e = n if with_dc else n - 1
     if q is None:
-        qm = np.zeros((n + nx, n + nx))
+        qm = np.zeros((m_e + nx, m_e + nx))
         if not (math.isfinite(q_e) and q_e > 0):
             raise ConfigError("q_e", q_e, "a weight > 0 on e[k] (Q(1,1), Eq. 17)")
         qm[0, 0] = q_e
@@ -336,17 +363,17 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
             qx = np.asarray(q_x, float).ravel()
             if qx.shape != (nx,) or np.any(qx < 0) or not np.all(np.isfinite(qx)):
                 raise ConfigError("q_x", q_x, f"{nx} finite weights >= 0")
-            qm[n:, n:] = np.diag(qx)
+            qm[m_e:, m_e:] = np.diag(qx)
     else:
         qm = np.asarray(q, float)
-        if qm.shape != (n + nx, n + nx) or not np.allclose(qm, qm.T) or \
+        if qm.shape != (m_e + nx, m_e + nx) or not np.allclose(qm, qm.T) or \
                 np.min(np.linalg.eigvalsh(qm)) < -1e-12:
             raise ConfigError("q", qm.shape, f"a symmetric positive semi-definite "
-                              f"({n + nx}, {n + nx}) matrix")
+                              f"({m_e + nx}, {m_e + nx}) matrix")
     f, p = riccati_gains(phi, g, qm, h)
     l_gain = observer_gain(a, c, observer_ratio).ravel()
     des = AngularRCDesign(n, float(speed_hz), a, b, c, phi, g, qm, float(h), f.ravel(),
-                          l_gain, p, name)
+                          l_gain, p, name, with_dc)
     if des.spectral_radius >= 1:
         raise UnstableDesignError(f"expanded closed loop (Eq. 16-18) has spectral radius "
                                   f"{des.spectral_radius:.6f} >= 1")
@@ -419,14 +446,21 @@ def event_closed_loop(des: AngularRCDesign, a, b=None, c=None) -> np.ndarray:
         e_now = np.zeros(dim)
         e_now[ix] = -c.ravel()                              # e[k] = -y[k]
         e_old = np.zeros(dim)
-        e_old[nx + s] = 1.0                                 # E[s] = e[k - N]
         u_old = np.zeros(dim)
-        u_old[nx + n + s] = 1.0
+        if des.dc:
+            e_old[nx + s] = 1.0                             # E[s] = e[k - N]
+            u_old[nx + n + s] = 1.0                         # U[s] = u_r[k - N]
+        else:
+            # beta e[k] = e[k] + (sum of the other slots); u_r[k] = beta u - (other U slots)
+            e_old[nx: nx + n] = -1.0
+            e_old[nx + s] = 0.0
+            u_old[nx + n: nx + 2 * n] = -1.0
+            u_old[nx + n + s] = 0.0
         zc = np.zeros((nz, dim))                            # current estimate of alpha x
         zc[:, nx + 2 * n:] = np.eye(nz) - lc
         zc += np.outer(des.obs_gain, -(e_now - e_old))          # alpha y = -alpha e
         acc = des.f_e[0] * e_now + des.f_x @ zc
-        for i in range(1, n):
+        for i in range(1, des.n_e):
             acc = acc.copy()
             acc[nx + (s - i) % n] += des.f_e[i]
         au = -acc

@@ -24,9 +24,14 @@ def _vec(name: str, x, n: int | None = None) -> np.ndarray:
 
 
 def angle_rc_data(name: str, f_e, f_x, a_z, b_z, c_z, l_z, min_speed_hz: float,
-                  t_on_s: float, gated: str) -> dict:
-    """Validated coefficients of an angular repetitive-controller block."""
+                  t_on_s: float, gated: str, dc: bool = True) -> dict:
+    """Validated coefficients of an angular repetitive-controller block.
+
+    ``dc=False`` (DC-free internal model): ``f_e`` has ``N - 1`` gains; stored padded to N.
+    """
     f_e = _vec(f"{name}.f_e", f_e)
+    if not dc:
+        f_e = np.concatenate([f_e, [0.0]])
     n = len(f_e)
     if n < 2:
         raise ConfigError(f"{name}.f_e", n, "N >= 2 gains (one per sample of a revolution)")
@@ -46,7 +51,7 @@ def angle_rc_data(name: str, f_e, f_x, a_z, b_z, c_z, l_z, min_speed_hz: float,
         raise ConfigError(f"{name}.gated", gated, '"hold" or "zero"')
     return {"f_e": f_e, "f_x": f_x, "a_z": a_z, "b_z": b_z, "c_z": c_z, "l_z": l_z,
             "min_speed": float(min_speed_hz), "t_on": float(t_on_s),
-            "hold": 1.0 if gated == "hold" else 0.0, "N": n}
+            "hold": 1.0 if gated == "hold" else 0.0, "N": n, "dc": 1.0 if dc else 0.0}
 
 
 def lower_angle_rc(d: dict, in_idx: np.ndarray, out_idx: np.ndarray):
@@ -54,7 +59,7 @@ def lower_angle_rc(d: dict, in_idx: np.ndarray, out_idx: np.ndarray):
     n = d["N"]
     nz = len(d["f_x"])
     par = np.concatenate([d["f_e"], d["f_x"], d["a_z"].ravel(), d["b_z"], d["c_z"], d["l_z"],
-                          [d["min_speed"], d["t_on"], d["hold"]]])
+                          [d["min_speed"], d["t_on"], d["hold"], d["dc"]]])
     ipar = np.array([n, nz], np.int64)
     st0 = np.concatenate([np.zeros(2 * n + nz + 1), [-1e300]])
     return (K.OP_ANGLE_RC, 1, in_idx, out_idx, par, ipar, st0)

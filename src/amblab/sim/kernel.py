@@ -313,6 +313,7 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                 min_speed = par[lz0 + nz]
                 t_on = par[lz0 + nz + 1]
                 hold = par[lz0 + nz + 2]
+                with_dc = par[lz0 + nz + 3]
                 e0 = s0
                 u0 = s0 + npr
                 z0 = s0 + 2 * npr
@@ -343,7 +344,18 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                                 state[z0 + i] = 0.0
                             state[held] = 0.0
                             continue
-                        ay = -(ek - state[e0 + sl])  # alpha y[k] = -alpha e[k]
+                        if with_dc != 0.0:
+                            ay = -(ek - state[e0 + sl])  # alpha y[k] = -alpha e[k]
+                            ubase = state[u0 + sl]  # u_r[k - N]
+                        else:
+                            # DC-free model: beta e = sum of the revolution's errors,
+                            # u_r[k] = beta u - sum of the other N - 1 control slots
+                            ay = -ek
+                            ubase = 0.0
+                            for j in range(npr):
+                                if j != sl:
+                                    ay -= state[e0 + j]
+                                    ubase -= state[u0 + j]
                         acc = ay
                         for j in range(nz):
                             acc -= par[cz0 + j] * state[z0 + j]
@@ -358,7 +370,7 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                         for i in range(nz):
                             acc += par[fx0 + i] * scratch[i]
                         au = -acc  # Eq. 18: alpha u_r[k] = -F X[k]
-                        ur = state[u0 + sl] + au  # u_r[k] = u_r[k - N] + alpha u_r[k]
+                        ur = ubase + au  # u_r[k] = u_r[k - N] + alpha u_r[k]
                         state[e0 + sl] = ek
                         state[u0 + sl] = ur
                         for i in range(nz):

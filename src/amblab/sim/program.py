@@ -409,7 +409,8 @@ class LoopBuilder:
         self._add(BlockSpec("sched_lti", name, u, y, {"grid": [g for g, _ in pairs],
                                                       "systems": [s for _, s in pairs]}))
     def angle_rc(self, name: str, u: str, y: str, *, f_e, f_x, a_z, b_z, c_z, l_z,
-                 min_speed_hz: float, t_on_s: float = 0.0, gated: str = "zero") -> None:
+                 min_speed_hz: float, t_on_s: float = 0.0, gated: str = "zero",
+                 dc: bool = True) -> None:
         """Angular repetitive controller (Okada et al. Eq. 16-18) on rotor-angle events.
 
         SISO. At each crossing of ``2 pi / N`` (encoder index ``k``, slot ``s = k mod N``):
@@ -419,8 +420,10 @@ class LoopBuilder:
         ``a_z, b_z, c_z``). Output held between events. Before ``t_on_s`` it only records
         ``E`` (output 0). Below ``min_speed_hz`` or in reverse nothing is learned, the
         memories keep their angle alignment and the output is 0 (``gated="zero"``) or held.
+        ``dc=False``: DC-free internal model (``f_e`` has N - 1 gains): ``alpha e`` becomes the
+        sum of the error memory and ``U[s]`` the negative sum of the other control slots.
         """
-        d = angle_rc_data(name, f_e, f_x, a_z, b_z, c_z, l_z, min_speed_hz, t_on_s, gated)
+        d = angle_rc_data(name, f_e, f_x, a_z, b_z, c_z, l_z, min_speed_hz, t_on_s, gated, dc)
         self._add(BlockSpec("angle_rc", name, [u], y, d))
 
     def delay(self, y: str, u: str, ticks: int) -> None:
