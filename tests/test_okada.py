@@ -214,3 +214,28 @@ gated = "hold"
     g1 = control.dcgain(stabilized_loop(p.statespace(), c1))
     assert hold.signals["y"][stop, 0][-1] == pytest.approx(float(g1) * wh[gated][0], rel=1e-4)
     assert drop < -40
+
+
+def test_plugin_errors_name_the_field_and_unstable_speeds_are_not_simulated(tmp_path):
+    base = example_text("okada-turn-on").split("[[variant]]")[0]
+    with pytest.raises(ScenarioError, match=r"plugin\[0\]\.n"):
+        amblab.run(base.replace("n = 15", "n = 1"))
+    with pytest.raises(ScenarioError, match=r"plugin\[0\]\.speed_hz"):
+        amblab.run(base.replace("speed_hz = 20.0\nq_e", "speed_hz = -20.0\nq_e"))
+    with pytest.raises(ScenarioError, match=r"plugin\[0\]\.gated"):
+        amblab.run(base.replace("h = 1.0", 'h = 1.0\ngated = "off"'))
+    with pytest.raises(ScenarioError, match=r"plugin\[0\]\.shift"):
+        amblab.run(base.replace("h = 1.0", "h = 1.0\nshift = 2"))
+    # learning allowed down to 5 Hz (min_speed_hz = 0) on a run at 5 Hz: the 20 Hz design is
+    # unstable there; the certificate refuses the run and the CLI writes nothing
+    from amblab.cli import main
+    from amblab.errors import UnstableDesignError
+
+    slow = base.replace("h = 1.0", "h = 1.0\nmin_speed_hz = 0.0").replace(
+        "[speed]\ntype = \"constant\"\nspeed_hz = 20.0", "[speed]\ntype = \"constant\"\nspeed_hz = 5.0")
+    with pytest.raises(UnstableDesignError, match="5 Hz"):
+        amblab.run(slow)
+    path = tmp_path / "slow.toml"
+    path.write_text(slow)
+    assert main(["run", str(path), "--out", str(tmp_path / "out"), "--quiet"]) != 0
+    assert not (tmp_path / "out").exists()
