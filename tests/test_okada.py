@@ -231,8 +231,9 @@ def test_plugin_errors_name_the_field_and_unstable_speeds_are_not_simulated(tmp_
     from amblab.cli import main
     from amblab.errors import UnstableDesignError
 
+    speed = '[speed]\ntype = "constant"\nspeed_hz = '
     slow = base.replace("h = 1.0", "h = 1.0\nmin_speed_hz = 0.0").replace(
-        "[speed]\ntype = \"constant\"\nspeed_hz = 20.0", "[speed]\ntype = \"constant\"\nspeed_hz = 5.0")
+        speed + "20.0", speed + "5.0")
     with pytest.raises(UnstableDesignError, match="5 Hz"):
         amblab.run(slow)
     path = tmp_path / "slow.toml"
