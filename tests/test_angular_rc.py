@@ -135,10 +135,12 @@ def _reference_rc(des, e, theta, speed, min_speed, t_on_ticks, hold):
     last = math.floor(theta[0] * n / (2 * np.pi) + 1e-9) - 1
     for k in range(len(e)):
         idx = math.floor(theta[k] * n / (2 * np.pi) + 1e-9)
-        if abs(speed[k]) < min_speed or idx < last:
+        if abs(speed[k]) < min_speed:
             last = idx
             held = held if hold else 0.0
-        else:
+        elif speed[k] < 0:
+            held = held if hold else 0.0
+        elif idx > last:
             while last < idx:
                 last += 1
                 pos = last % n
@@ -240,3 +242,25 @@ def test_dc_free_block_matches_the_independent_reference():
                    record=["w"])["w"].ravel()
     ref = _reference_rc(des, e, theta, speed, 10.0, 300, False)
     np.testing.assert_allclose(out, ref, rtol=1e-10, atol=1e-10 * np.abs(ref).max())
+
+
+def test_encoder_jitter_back_across_a_boundary_fires_nothing_twice(loop_model):
+    *_, m = loop_model
+    des = design_angular_rc(m, 20.0, 15)
+    ticks = 4000
+    e = np.random.default_rng(7).normal(size=ticks)
+    speed = np.full(ticks, 20.0)
+    theta = 2 * np.pi * 20.0 * DT * np.arange(ticks)
+    jit = theta.copy()
+    step = 2 * np.pi / 15
+    crossings = np.flatnonzero(np.diff(np.floor(theta / step + 1e-9)) > 0) + 1
+    for k in crossings[5::3]:            # one tick after a crossing the angle dips back
+        jit[k + 1] = np.floor(theta[k] / step + 1e-9) * step - 1e-4
+    outs = []
+    for th in (theta, jit):
+        b = LoopBuilder(DT)
+        b.signal("e", 1)
+        add_angular_rc(b, des, "R", "e", "w", min_speed_hz=10.0)
+        outs.append(simulate(b.build(), ticks, exo={"e": e}, speed_hz=speed, theta_rad=theta,
+                             theta_meas_rad=th, record=["w"])["w"].ravel())
+    np.testing.assert_array_equal(outs[0], outs[1])

@@ -322,13 +322,22 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                 idx = float(math.floor(sig[SIG_THETA_MEAS] * npr / TWO_PI + 1e-9))
                 if state[last] < -1e299:
                     state[last] = idx - 1.0
-                if abs(sig[SIG_SPEED_MEAS]) < min_speed or idx < state[last]:
-                    # below the minimum speed or in reverse: learning frozen (memories kept,
-                    # aligned to the angle), output held (hold = 1) or 0; counter follows
+                spd_m = sig[SIG_SPEED_MEAS]
+                if abs(spd_m) < min_speed:
+                    # below the minimum speed: learning frozen (memories kept, aligned to the
+                    # angle), output held (hold = 1) or 0; the counter follows the angle
                     state[last] = idx
                     if hold == 0.0:
                         state[held] = 0.0
+                elif spd_m < 0.0:
+                    # reverse rotation faster than the minimum speed: frozen as well, but the
+                    # counter keeps its high-water mark (it re-syncs below the minimum speed,
+                    # which any reversal passes through)
+                    if hold == 0.0:
+                        state[held] = 0.0
                 elif idx > state[last]:
+                    # forward (an index at or below the high-water mark, e.g. encoder jitter
+                    # back across a boundary, fires nothing)
                     ek = sig[in_idx[i0]]
                     recording = sig[SIG_T] < t_on - 1e-9 * dt
                     kk = state[last]

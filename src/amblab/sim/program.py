@@ -420,6 +420,8 @@ class LoopBuilder:
         ``a_z, b_z, c_z``). Output held between events. Before ``t_on_s`` it only records
         ``E`` (output 0). Below ``min_speed_hz`` or in reverse nothing is learned, the
         memories keep their angle alignment and the output is 0 (``gated="zero"``) or held.
+        Below ``min_speed_hz`` the event counter follows the angle; at speed it only moves up
+        (an angle stepping back across a boundary, e.g. encoder jitter, fires nothing twice).
         ``dc=False``: DC-free internal model (``f_e`` has N - 1 gains): ``alpha e`` becomes the
         sum of the error memory and ``U[s]`` the negative sum of the other control slots.
         """
