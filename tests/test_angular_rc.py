@@ -264,3 +264,24 @@ def test_encoder_jitter_back_across_a_boundary_fires_nothing_twice(loop_model):
         outs.append(simulate(b.build(), ticks, exo={"e": e}, speed_hz=speed, theta_rad=theta,
                              theta_meas_rad=th, record=["w"])["w"].ravel())
     np.testing.assert_array_equal(outs[0], outs[1])
+
+
+def test_decoupled_multi_axis_plant_gets_one_controller_per_axis():
+    # the MBC500 preset (4 decoupled axes under LQGi, 200 Hz unbalance runout): one angular
+    # controller per axis, certified, and the 1x falls on every axis
+    import amblab
+    from amblab.scenario import example_text
+
+    txt = example_text("mbc500-lqgi").replace("duration_s = 2.0", "duration_s = 1.0")
+    i = txt.index("[analysis]")
+    txt = txt[:i] + ('[[plugin]]\ntype = "angular_rc"\ninject = "control"\non_s = 0.3\n'
+                     'n = 15\nspeed_hz = 200.0\n\n[[variant]]\nname = "LQGi only"\n'
+                     'plugin = []\n\n') + txt[i:]
+    txt = txt.replace("start_s = 1.0\nend_s = 2.0", "start_s = 0.6\nend_s = 1.0")
+    res = amblab.run(txt)
+    assert sorted(res.meta["plugin_reports"][0]["angular_rc"]["axes"]) == ["XR", "XT", "YR",
+                                                                           "YT"]
+    assert max(res.meta["certificate"]["spectral_radius"]) < 1
+    db = res.tables["comparison"]["db"]["steady"]["y"]
+    for ax in ("XT", "XR", "YT", "YR"):
+        assert db["base"][ax]["1"] - db["LQGi only"][ax]["1"] < -25, ax

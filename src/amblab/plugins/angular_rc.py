@@ -6,6 +6,10 @@ adds one :meth:`~amblab.sim.program.LoopBuilder.angle_rc` block: it fires on the
 events (``N`` per revolution) inside the fixed-rate loop, holds its output between events and
 indexes its memories by the encoder index ``k mod N``.
 
+A plant of several decoupled axes (output ``i`` driven by control input ``i`` only, a
+block-diagonal stabilizer, e.g. the MBC500 preset) gets one independent controller per axis,
+each designed on its own stabilized axis.
+
 Scenario keys (``[[plugin]] type = "angular_rc"``; the paper's structure is
 ``inject = "control"``, Eq. 5 ``B_c u_r``):
 
@@ -97,10 +101,6 @@ def angular_rc_plugin(b: LoopBuilder, table: dict, fld: str, ctx: PluginContext)
         raise ScenarioError(f"{fld}.{extra[0]}", table[extra[0]],
                             f"one of {sorted(_KEYS)} (or the common keys on_s, inject, name)")
     plant = ctx.plant
-    if len(plant.outputs) != 1 or len(plant.inputs) != 1:
-        raise ScenarioError(f"{fld}.type", "angular_rc",
-                            f"a single-axis plant (one output, one control input); "
-                            f"{plant.name} has {len(plant.outputs)} outputs")
     n = table.get("n", 15)
     if isinstance(n, bool) or not isinstance(n, int) or n < 2:
         raise ScenarioError(f"{fld}.n", n, "an integer number of samples per revolution >= 2")
@@ -110,27 +110,77 @@ def angular_rc_plugin(b: LoopBuilder, table: dict, fld: str, ctx: PluginContext)
     if gated not in ("hold", "zero"):
         raise ScenarioError(f"{fld}.gated", gated, '"hold" or "zero"')
     q_x = table.get("q_x")
+    name = f"plugin{ctx.index}"
     try:
-        model = stabilized_loop(plant.statespace(speed), ctx.controller_at(speed),
-                                inject=ctx.inject)
-        des = design_angular_rc(model, speed, n, q_e=_num(table, "q_e", fld, 10.0),
-                                h=_num(table, "h", fld, 1.0), q_x=q_x,
-                                observer_ratio=_num(table, "observer_ratio", fld, 1e6),
-                                internal_model=table.get("internal_model", "auto"))
+        axes = _axis_models(plant.statespace(speed), ctx.controller_at(speed), fld)
+        reps, outs = {}, []
+        for i, (p_i, c_i) in enumerate(axes):
+            model = stabilized_loop(p_i, c_i, inject=ctx.inject)
+            des = design_angular_rc(model, speed, n, q_e=_num(table, "q_e", fld, 10.0),
+                                    h=_num(table, "h", fld, 1.0), q_x=q_x,
+                                    observer_ratio=_num(table, "observer_ratio", fld, 1e6),
+                                    internal_model=table.get("internal_model", "auto"))
+            err = ctx.error if len(axes) == 1 else f"{ctx.error}[{i}]"
+            out = f"{name}_raw" if len(axes) == 1 else f"{name}_ax{i}"
+            add_angular_rc(b, des, f"{name}_{i}" if len(axes) > 1 else name, err, out,
+                           min_speed_hz=min_speed, t_on_s=ctx.on_s, gated=gated)
+            outs.append(out)
+            reps[plant.outputs[i]] = _report(des, model, min_speed, gated, ctx.speed_hz)
     except ConfigError as exc:
         raise ScenarioError(f"{fld}.{exc.field}", exc.value, exc.allowed) from None
     except UnstableDesignError as exc:
         raise UnstableDesignError(f"{fld}: {exc}") from None
-    name = f"plugin{ctx.index}"
-    add_angular_rc(b, des, name, ctx.error, f"{name}_raw", min_speed_hz=min_speed,
-                   t_on_s=ctx.on_s, gated=gated)
+    if len(axes) > 1:
+        b.gain(f"{name}_cat", np.eye(len(axes)), u=outs, y=f"{name}_raw")
+        ctx.reports["angular_rc"] = {"n": n, "speed_hz": speed, "axes": reps}
+    else:
+        ctx.reports["angular_rc"] = next(iter(reps.values()))
+    return f"{name}_raw"
+
+
+def _report(des: AngularRCDesign, model, min_speed: float, gated: str, speeds) -> dict:
     rep = des.report()
     rep.update(min_speed_hz=min_speed, gated=gated)
-    lo = max(min_speed, float(np.min(np.abs(ctx.speed_hz))))
-    hi = float(np.max(np.abs(ctx.speed_hz)))
+    lo = max(min_speed, float(np.min(np.abs(speeds))))
+    hi = float(np.max(np.abs(speeds)))
     if hi > 0 and hi >= lo:
-        grid = sorted({lo, speed, hi}) if lo > 0 else sorted({speed, hi})
+        grid = sorted({lo, des.speed_hz, hi}) if lo > 0 else sorted({des.speed_hz, hi})
         rep["per_rev_radius_at_hz"] = {
             f"{s:g}": float(max(abs(np.linalg.eigvals(des.at_speed(s, model))))) for s in grid}
-    ctx.reports["angular_rc"] = rep
-    return f"{name}_raw"
+    return rep
+
+
+def _axis_models(plant_ss, c1, fld: str):
+    """Per-axis (SISO plant, SISO C1) of decoupled axes (output i, control input i)."""
+    import control
+
+    from ..sim.program import block_components
+
+    nu = c1.noutputs
+    p = plant_ss.noutputs
+    if p == 1 and nu == 1:
+        return [(plant_ss, c1)]
+    if nu != p:
+        raise ScenarioError(f"{fld}.type", "angular_rc",
+                            "a plant with as many control inputs as outputs (decoupled axes)")
+    out = []
+    pa, pb, pc, pd = (np.asarray(m, float) for m in (plant_ss.A, plant_ss.B[:, :nu],
+                                                     plant_ss.C, plant_ss.D[:, :nu]))
+    ca, cb, cc, cd = (np.atleast_2d(np.asarray(m, float)) for m in (c1.A, c1.B, c1.C, c1.D))
+    p_parts = {int(o[0]): (st, ins) for st, ins, o in block_components(pa, pb, pc, pd)
+               if len(o) == 1}
+    c_parts = {int(o[0]): (st, ins) for st, ins, o in block_components(ca, cb, cc, cd)
+               if len(o) == 1}
+    for i in range(p):
+        if i not in p_parts or list(p_parts[i][1]) != [i] or i not in c_parts or \
+                list(c_parts[i][1]) not in ([i], []):
+            raise ScenarioError(f"{fld}.type", "angular_rc",
+                                "structurally decoupled axes (output i driven by control "
+                                "input i only, a block-diagonal stabilizer)")
+        st, _ = p_parts[i]
+        sc, _ = c_parts[i]
+        out.append((control.ss(pa[np.ix_(st, st)], pb[np.ix_(st, [i])], pc[np.ix_([i], st)],
+                               pd[np.ix_([i], [i])]),
+                    control.ss(ca[np.ix_(sc, sc)], cb[np.ix_(sc, [i])], cc[np.ix_([i], sc)],
+                               cd[np.ix_([i], [i])], c1.dt)))
+    return out
