@@ -140,3 +140,15 @@ def test_angle_lti_block_is_certified_by_its_monodromy():
     ref = np.linalg.matrix_power(np.linalg.matrix_power(plain, 99) @ ev, 4)
     assert _rho(mono) == pytest.approx(_rho(ref), abs=1e-10)
     assert len(states) == 4    # plant x, held u of the plant, filter x, held output
+
+
+def test_gates_off_check_lies_wholly_before_switch_on(parts):
+    # 17.5 Hz: the event pattern repeats after 4000 ticks (0.4 s), longer than the switch-on
+    # time 0.2 s; the gates-off monodromy must not straddle the switch-on
+    p, c1, m = parts
+    des = design_angular_rc(m, 20.0, 15)
+    cert = certify(_loop(p, c1, des, t_on=0.2), [17.5], t_on_s=0.2)
+    assert cert.period_ticks[0] == 4000
+    plain = _rho(one_step_matrix(_loop(p, c1), 17.5, 0.0))
+    assert cert.spectral_radius_off[0] == pytest.approx(plain, abs=1e-9)
+    assert cert.spectral_radius[0] < 1

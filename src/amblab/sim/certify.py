@@ -235,7 +235,10 @@ def certify(prog: Program, speeds_hz: Sequence[float], *, t_on_s: float = 1e9,
         return r
 
     r_on_p = np.array([radius(s, t_on_s, p) for s, p in zip(speeds, periods, strict=True)])
-    r_off_p = np.array([radius(s, 0.0, p) for s, p in zip(speeds, periods, strict=True)])
+    # gates-off check: the whole period must lie before every switch-on, so a periodic loop is
+    # run over [-(P + 1) dt, -dt] (a one-tick check at t = 0)
+    r_off_p = np.array([radius(s, -(p + 1) * prog.dt if periodic else 0.0, p)
+                        for s, p in zip(speeds, periods, strict=True)])
     per = np.array(periods, float)
     r_on, r_off = r_on_p ** (1.0 / per), r_off_p ** (1.0 / per)
     cert = Certificate(speeds, r_on, r_off, bool(np.all(r_on < 1) and np.all(r_off < 1)))
