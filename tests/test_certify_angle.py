@@ -152,3 +152,33 @@ def test_gates_off_check_lies_wholly_before_switch_on(parts):
     plain = _rho(one_step_matrix(_loop(p, c1), 17.5, 0.0))
     assert cert.spectral_radius_off[0] == pytest.approx(plain, abs=1e-9)
     assert cert.spectral_radius[0] < 1
+
+
+def test_gain_scheduled_block_is_each_design_at_its_speed_and_interpolates_between(parts):
+    # N = 20 designs at 5, 10, 20 Hz (100, 50, 25 ticks an event: exact angle-domain models);
+    # the fixed 20 Hz design is unstable at 5 Hz, the scheduled block is each design there
+    import dataclasses
+
+    p, c1, m = parts
+    designs = [design_angular_rc(m, s, 20) for s in (5.0, 10.0, 20.0)]
+    assert _rho(designs[2].at_speed(5.0, m)) > 1
+    b = LoopBuilder(DT)
+    b.signal("d", 1)
+    b.plant("P", p.statespace(), u=["u", "d"], y="y")
+    b.sum("e", [("y", -1.0)])
+    b.lti("C1", c1, u="e", y="u_c")
+    add_angular_rc(b, designs, "R", "e", "w", min_speed_hz=2.0)
+    b.sum("u", [("u_c", 1.0), ("w", 1.0)])
+    prog = b.build()
+    for des in designs:
+        mono, _ = monodromy_matrix(prog, des.speed_hz, 1.0)
+        assert _rho(mono) == pytest.approx(des.spectral_radius ** 20, abs=1e-8)
+    # 7.5 Hz: half-way between the 5 and 10 Hz gains, on the engine's event pattern
+    lo, hi = designs[0], designs[1]
+    mid = dataclasses.replace(lo, f=(lo.f + hi.f) / 2, obs_gain=(lo.obs_gain + hi.obs_gain) / 2,
+                              a=(lo.a + hi.a) / 2, b=(lo.b + hi.b) / 2, c=(lo.c + hi.c) / 2)
+    rec = event_closed_loop(mid, implemented_models(m, event_intervals(7.5, 20, DT)),
+                            c=np.asarray(m.C))
+    mono, _ = monodromy_matrix(prog, 7.5, 1.0)
+    assert _rho(mono) == pytest.approx(_rho(rec), abs=1e-8)
+    assert certify(prog, [3.0, 5.0, 7.5, 10.0, 15.0, 20.0], t_on_s=0.0).stable

@@ -240,3 +240,32 @@ def test_plugin_errors_name_the_field_and_unstable_speeds_are_not_simulated(tmp_
     path.write_text(slow)
     assert main(["run", str(path), "--out", str(tmp_path / "out"), "--quiet"]) != 0
     assert not (tmp_path / "out").exists()
+
+
+def test_gain_scheduling_extends_the_controller_to_5hz():
+    base = example_text("okada-turn-on").split("[[variant]]")[0]
+    speed = '[speed]\ntype = "constant"\nspeed_hz = 20.0'
+    slow = base.replace(speed, """[speed]
+type = "piecewise"
+start_hz = 20.0
+[[speed.segment]]
+hold_s = 0.5
+[[speed.segment]]
+ramp_s = 1.0
+to_hz = 5.0
+[[speed.segment]]
+hold_s = 2.5""").replace("duration_s = 2.0          # 40 revolutions at 20 Hz",
+                         "duration_s = 4.0").replace("on_s = 0.5", "on_s = 0.2")
+    slow = slow.split("[[analysis.window]]")[0].replace('tables = ["residual_harmonics"]', "")
+    slow += '[[analysis.window]]\nname = "5 Hz"\nstart_s = 3.2\nend_s = 4.0\n'
+    # the fixed 20 Hz design allowed to learn at 5 Hz is unstable there: refused
+    from amblab.errors import UnstableDesignError
+
+    with pytest.raises(UnstableDesignError):
+        amblab.run(slow.replace("h = 1.0", "h = 1.0\nmin_speed_hz = 2.5"))
+    sched = slow.replace("h = 1.0", "h = 1.0\nmin_speed_hz = 2.5\nschedule_hz = [5.0, 10.0, 20.0]")
+    res = amblab.run(sched + '\n[[variant]]\nname = "PD only"\nplugin = []\n'
+                     'simulation = { dt_s = 1.0e-4, duration_s = 4.0, record = ["y", "u"] }\n')
+    assert res.meta["plugin_reports"][0]["angular_rc"]["schedule_hz"] == [5.0, 10.0, 20.0]
+    drop = _db(res, "N = 15", "5 Hz", "y", "x", 1) - _db(res, "PD only", "5 Hz", "y", "x", 1)
+    assert drop < -40

@@ -20,6 +20,10 @@ Scenario keys (``[[plugin]] type = "angular_rc"``; the paper's structure is
 ``min_speed_hz``    below it (and in reverse) nothing is learned (default ``speed_hz / 2``)
 ``gated``           output below ``min_speed_hz`` / in reverse: ``"zero"`` (default) or ``"hold"``
 ``observer_ratio``  speed of the ``alpha x`` estimator (default 1e6)
+``schedule_hz``     gain scheduling: design speeds [Hz] (increasing; ``speed_hz`` is then the
+                    nominal one reported); the block interpolates the designs' gains linearly in
+                    the measured speed (default: no scheduling, the one design at ``speed_hz``);
+                    the default ``min_speed_hz`` is then half the lowest of them
 ``internal_model``  ``"auto"`` (default), ``"alpha"`` (the paper's ``1 - z^-N``) or ``"no_dc"``
                     (``(1 - z^-N)/(1 - z^-1)``; chosen by ``"auto"`` when the stabilizer has an
                     integrator, which cancels the DC mode of ``1/alpha``)
@@ -68,15 +72,30 @@ __all__ = [
 ]
 
 _KEYS = ("n", "speed_hz", "q_e", "h", "q_x", "min_speed_hz", "gated", "observer_ratio",
-         "internal_model")
+         "internal_model", "schedule_hz")
 
 
-def add_angular_rc(b: LoopBuilder, des: AngularRCDesign, name: str, u: str, y: str, *,
+def add_angular_rc(b: LoopBuilder, des, name: str, u: str, y: str, *,
                    min_speed_hz: float, t_on_s: float = 0.0, gated: str = "zero") -> None:
-    """Add the block of a design to a loop (Python API; the plug-in calls it)."""
-    b.angle_rc(name, u, y, f_e=des.f_e, f_x=des.f_x, a_z=des.a, b_z=des.b.ravel(),
-               c_z=des.c.ravel(), l_z=des.obs_gain, min_speed_hz=min_speed_hz,
-               t_on_s=t_on_s, gated=gated, dc=des.dc)
+    """Add the block of a design to a loop (Python API; the plug-in calls it).
+
+    ``des`` is one :class:`AngularRCDesign`, or a list of designs at increasing speeds (same
+    ``N``, model size and internal model): gain scheduling, the block interpolates their
+    coefficients linearly in the measured speed at each event (clamped at the ends).
+    """
+    if isinstance(des, AngularRCDesign):
+        b.angle_rc(name, u, y, f_e=des.f_e, f_x=des.f_x, a_z=des.a, b_z=des.b.ravel(),
+                   c_z=des.c.ravel(), l_z=des.obs_gain, min_speed_hz=min_speed_hz,
+                   t_on_s=t_on_s, gated=gated, dc=des.dc)
+        return
+    ds = list(des)
+    if not ds or any(d.n != ds[0].n or d.dc != ds[0].dc for d in ds):
+        raise ConfigError("des", len(ds), "designs with the same N and internal model")
+    b.angle_rc(name, u, y, f_e=[d.f_e for d in ds], f_x=[d.f_x for d in ds],
+               a_z=[d.a for d in ds], b_z=[d.b.ravel() for d in ds],
+               c_z=[d.c.ravel() for d in ds], l_z=[d.obs_gain for d in ds],
+               min_speed_hz=min_speed_hz, t_on_s=t_on_s, gated=gated, dc=ds[0].dc,
+               grid_hz=[d.speed_hz for d in ds])
 
 
 def _num(table: dict, key: str, fld: str, default, *, positive=True) -> float:
@@ -105,7 +124,17 @@ def angular_rc_plugin(b: LoopBuilder, table: dict, fld: str, ctx: PluginContext)
     if isinstance(n, bool) or not isinstance(n, int) or n < 2:
         raise ScenarioError(f"{fld}.n", n, "an integer number of samples per revolution >= 2")
     speed = _num(table, "speed_hz", fld, None)
-    min_speed = _num(table, "min_speed_hz", fld, 0.5 * speed, positive=False)
+    sched = table.get("schedule_hz")
+    if sched is not None:
+        ok = isinstance(sched, list) and len(sched) >= 2 and all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and
+            v > 0 for v in sched) and all(b_ > a_ for a_, b_ in zip(sched, sched[1:],
+                                                                    strict=False))
+        if not ok:
+            raise ScenarioError(f"{fld}.schedule_hz", sched,
+                                "a list of >= 2 increasing design speeds > 0 [Hz]")
+    grid = [float(v) for v in sched] if sched is not None else [speed]
+    min_speed = _num(table, "min_speed_hz", fld, 0.5 * min(grid), positive=False)
     gated = table.get("gated", "zero")
     if gated not in ("hold", "zero"):
         raise ScenarioError(f"{fld}.gated", gated, '"hold" or "zero"')
@@ -116,16 +145,19 @@ def angular_rc_plugin(b: LoopBuilder, table: dict, fld: str, ctx: PluginContext)
         reps, outs = {}, []
         for i, (p_i, c_i) in enumerate(axes):
             model = stabilized_loop(p_i, c_i, inject=ctx.inject)
-            des = design_angular_rc(model, speed, n, q_e=_num(table, "q_e", fld, 10.0),
-                                    h=_num(table, "h", fld, 1.0), q_x=q_x,
-                                    observer_ratio=_num(table, "observer_ratio", fld, 1e6),
-                                    internal_model=table.get("internal_model", "auto"))
+            designs = [design_angular_rc(model, s_, n, q_e=_num(table, "q_e", fld, 10.0),
+                                         h=_num(table, "h", fld, 1.0), q_x=q_x,
+                                         observer_ratio=_num(table, "observer_ratio", fld,
+                                                             1e6),
+                                         internal_model=table.get("internal_model", "auto"))
+                       for s_ in grid]
+            des = designs[0] if len(designs) == 1 else designs
             err = ctx.error if len(axes) == 1 else f"{ctx.error}[{i}]"
             out = f"{name}_raw" if len(axes) == 1 else f"{name}_ax{i}"
             add_angular_rc(b, des, f"{name}_{i}" if len(axes) > 1 else name, err, out,
                            min_speed_hz=min_speed, t_on_s=ctx.on_s, gated=gated)
             outs.append(out)
-            reps[plant.outputs[i]] = _report(des, model, min_speed, gated, ctx.speed_hz)
+            reps[plant.outputs[i]] = _report(designs, model, min_speed, gated, ctx.speed_hz)
     except ConfigError as exc:
         raise ScenarioError(f"{fld}.{exc.field}", exc.value, exc.allowed) from None
     except UnstableDesignError as exc:
@@ -138,9 +170,14 @@ def angular_rc_plugin(b: LoopBuilder, table: dict, fld: str, ctx: PluginContext)
     return f"{name}_raw"
 
 
-def _report(des: AngularRCDesign, model, min_speed: float, gated: str, speeds) -> dict:
+def _report(designs: list, model, min_speed: float, gated: str, speeds) -> dict:
+    des = designs[0]
     rep = des.report()
     rep.update(min_speed_hz=min_speed, gated=gated)
+    if len(designs) > 1:
+        rep["schedule_hz"] = [d.speed_hz for d in designs]
+        rep["scheduled"] = [d.report() for d in designs]
+        return rep
     lo = max(min_speed, float(np.min(np.abs(speeds))))
     hi = float(np.max(np.abs(speeds)))
     if hi > 0 and hi >= lo:

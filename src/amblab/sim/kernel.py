@@ -302,18 +302,23 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                 # Okada, Nagai & Karino Eq. 16-18 on rotor-angle events. State layout:
                 # E (N error slots) | U (N control slots) | z (estimate of alpha x, nz) |
                 # held output | last encoder index. Slot s = k mod N of the encoder index k.
+                # Params: grid (ng speeds) | ng blocks [f_e (N), f_x, a_z, b_z, c_z, l_z] |
+                # min_speed, t_on, hold, dc. Gains interpolated in the measured speed.
                 npr = ipar[q0]
                 nz = ipar[q0 + 1]
-                fe0 = p0
-                fx0 = fe0 + npr
-                az0 = fx0 + nz
-                bz0 = az0 + nz * nz
-                cz0 = bz0 + nz
-                lz0 = cz0 + nz
-                min_speed = par[lz0 + nz]
-                t_on = par[lz0 + nz + 1]
-                hold = par[lz0 + nz + 2]
-                with_dc = par[lz0 + nz + 3]
+                ng = ipar[q0 + 2]
+                o_fx = npr
+                o_az = o_fx + nz
+                o_bz = o_az + nz * nz
+                o_cz = o_bz + nz
+                o_lz = o_cz + nz
+                gsz = o_lz + nz
+                blk0 = p0 + ng
+                tail = blk0 + ng * gsz
+                min_speed = par[tail]
+                t_on = par[tail + 1]
+                hold = par[tail + 2]
+                with_dc = par[tail + 3]
                 e0 = s0
                 u0 = s0 + npr
                 z0 = s0 + 2 * npr
@@ -340,6 +345,20 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                     # back across a boundary, fires nothing)
                     ek = sig[in_idx[i0]]
                     recording = sig[SIG_T] < t_on - 1e-9 * dt
+                    # gain-schedule weights (clamped at the ends of the grid)
+                    g = 0
+                    w = 0.0
+                    if ng > 1:
+                        if spd_m >= par[p0 + ng - 1]:
+                            g = ng - 2
+                            w = 1.0
+                        elif spd_m > par[p0]:
+                            while par[p0 + g + 1] < spd_m:
+                                g += 1
+                            w = (spd_m - par[p0 + g]) / (par[p0 + g + 1] - par[p0 + g])
+                    ga = blk0 + g * gsz
+                    gb = ga + gsz if ng > 1 else ga
+                    w1 = 1.0 - w
                     kk = state[last]
                     while kk < idx:
                         kk += 1.0
@@ -367,25 +386,29 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                                     ubase -= state[u0 + j]
                         acc = ay
                         for j in range(nz):
-                            acc -= par[cz0 + j] * state[z0 + j]
+                            cj = w1 * par[ga + o_cz + j] + w * par[gb + o_cz + j]
+                            acc -= cj * state[z0 + j]
                         for i in range(nz):  # current estimate of alpha x[k]
-                            scratch[i] = state[z0 + i] + par[lz0 + i] * acc
-                        acc = par[fe0] * ek
+                            li = w1 * par[ga + o_lz + i] + w * par[gb + o_lz + i]
+                            scratch[i] = state[z0 + i] + li * acc
+                        acc = (w1 * par[ga] + w * par[gb]) * ek
                         for i in range(1, npr):
                             j = sl - i
                             if j < 0:
                                 j += npr
-                            acc += par[fe0 + i] * state[e0 + j]
+                            acc += (w1 * par[ga + i] + w * par[gb + i]) * state[e0 + j]
                         for i in range(nz):
-                            acc += par[fx0 + i] * scratch[i]
+                            acc += (w1 * par[ga + o_fx + i] + w * par[gb + o_fx + i]) * \
+                                scratch[i]
                         au = -acc  # Eq. 18: alpha u_r[k] = -F X[k]
                         ur = ubase + au  # u_r[k] = u_r[k - N] + alpha u_r[k]
                         state[e0 + sl] = ek
                         state[u0 + sl] = ur
                         for i in range(nz):
-                            acc = par[bz0 + i] * au
+                            acc = (w1 * par[ga + o_bz + i] + w * par[gb + o_bz + i]) * au
                             for j in range(nz):
-                                acc += par[az0 + i * nz + j] * scratch[j]
+                                r = o_az + i * nz + j
+                                acc += (w1 * par[ga + r] + w * par[gb + r]) * scratch[j]
                             state[z0 + i] = acc
                         state[held] = ur
                     state[last] = idx
