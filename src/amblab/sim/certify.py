@@ -248,8 +248,10 @@ def certify(prog: Program, speeds_hz: Sequence[float], *, t_on_s: float = 1e9,
     if raise_on_failure and not cert.stable:
         sp, r = cert.worst
         which = "with the plug-ins on" if np.max(r_on) >= np.max(r_off) else "before switch-on"
+        per = (" (per-tick equivalent of the monodromy over the angle-event period)"
+               if periodic else "")
         raise UnstableDesignError(
             f"stability certification failed {which}: spectral radius of the one-step matrix "
             f"of the loop as implemented is {r:.9f} >= 1 at speed {sp:g} Hz "
-            f"(by {r - 1:.3g}); the design is not simulated")
+            f"(by {r - 1:.3g}){per}; the design is not simulated")
     return cert
