@@ -236,6 +236,11 @@ class AngularRCDesign:
         Current-estimator gain for ``alpha x`` (shape (n_x,)).
     p : ndarray
         Riccati solution (Eq. 20).
+    model : str
+        Label of the design model (``"sampled"``: the loop as implemented; ``"continuous"``).
+    dc : bool
+        True for the paper's internal model ``1 - z^-N``; False for the DC-free
+        ``(1 - z^-N)/(1 - z^-1)`` (then ``f`` has ``N - 1`` error gains).
     """
 
     n: int
@@ -298,7 +303,7 @@ class AngularRCDesign:
 
 def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
                       q_e: float = 10.0, h: float = 1.0, q_x=None, q=None,
-                      observer_ratio: float = 1e6, name: str = "sampled",
+                      observer_ratio: float = 1e6, model_label: str | None = None,
                       internal_model: str = "auto") -> AngularRCDesign:
     """Design the controller of Okada et al. (Eq. 6-20) at a design speed.
 
@@ -321,6 +326,9 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
         Full ``Q`` of shape (N + n_x, N + n_x); overrides ``q_e`` and ``q_x``.
     observer_ratio : float
         See :func:`observer_gain`.
+    model_label : str, optional
+        Label kept in the report (default ``"sampled"`` for a discrete model, else
+        ``"continuous"``).
     internal_model : {"auto", "alpha", "no_dc"}
         ``"alpha"``: the paper's ``1 - z^-N``; ``"no_dc"``: ``(1 - z^-N)/(1 - z^-1)``, for a
         stabilizer with an integrator (zero DC gain from ``u_r`` to ``y``, which makes the DC
@@ -373,7 +381,8 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
     f, p = riccati_gains(phi, g, qm, h)
     l_gain = observer_gain(a, c, observer_ratio).ravel()
     des = AngularRCDesign(n, float(speed_hz), a, b, c, phi, g, qm, float(h), f.ravel(),
-                          l_gain, p, name, with_dc)
+                          l_gain, p, model_label or ("sampled" if model.dt else "continuous"),
+                          with_dc)
     if des.spectral_radius >= 1:
         raise UnstableDesignError(f"expanded closed loop (Eq. 16-18) has spectral radius "
                                   f"{des.spectral_radius:.6f} >= 1")
