@@ -11,6 +11,7 @@ from ..systems import as_statespace
 from .base import Plant
 from .mbc500 import mbc500_plant
 from .rigid_rotor import rigid_rotor_plant, xu2017_params
+from .single_axis import single_axis_plant
 
 __all__ = ["PLANT_PRESETS", "custom_plant"]
 
@@ -83,6 +84,17 @@ def _xu2017(table: dict) -> Plant:
     return rigid_rotor_plant(p.replace(**scale))
 
 
+def _okada(table: dict) -> Plant:
+    """Okada, Nagai & Karino single axis; optional overrides of the data file's values."""
+    keys = {"m_kg", "k_f_n_per_v", "k_x_n_per_m", "q_v_per_m", "output"}
+    _keys(table, {"preset"} | keys, "plant")
+    kw = {k: table[k] for k in keys if k in table}
+    try:
+        return single_axis_plant(**kw)
+    except ConfigError as exc:
+        raise ScenarioError(f"plant.{exc.field}", exc.value, exc.allowed) from None
+
+
 #: preset name -> function(scenario [plant] table) -> Plant
 PLANT_PRESETS: dict[str, Callable[[dict], Plant]] = {"mbc500": _mbc500, "custom": custom_plant,
-                                                   "xu2017": _xu2017}
+                                                    "xu2017": _xu2017, "okada": _okada}

@@ -33,6 +33,8 @@ __all__ = [
     "OP_MODULATE",
     "OP_GNF",
     "OP_SCHED_LTI",
+    "OP_ANGLE_RC",
+    "OP_DELAY",
     "SIG_T",
     "SIG_SPEED",
     "SIG_THETA",
@@ -53,6 +55,8 @@ OP_MODULATE = 7  # y = u cos(order * theta_meas + phase): coefficients driven by
 OP_SCHED_LTI = 8  # discrete state space, matrices interpolated linearly in the measured speed
 # 9-10 Kang & Tsao plug-in blocks, 11-12 Xu (2017) blocks, 13-14 Okada angular blocks
 OP_GNF = 11  # closed-loop generalized notch filter at order * measured speed (Xu 2017 Eq. 8-11)
+OP_ANGLE_RC = 13  # Okada et al. angular repetitive controller: memories indexed by k mod N
+OP_DELAY = 14  # pure delay of a whole number of ticks (shift register, no feedthrough)
 
 SIG_T = 0
 SIG_SPEED = 1
@@ -300,6 +304,126 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                     state[last] = idx
                 for i in range(no):
                     sig[out_idx[o0 + i]] = state[held + i]
+            elif op == OP_ANGLE_RC:
+                # Okada, Nagai & Karino Eq. 16-18 on rotor-angle events. State layout:
+                # E (N error slots) | U (N control slots) | z (estimate of alpha x, nz) |
+                # held output | last encoder index. Slot s = k mod N of the encoder index k.
+                # Params: grid (ng speeds) | ng blocks [f_e (N), f_x, a_z, b_z, c_z, l_z] |
+                # min_speed, t_on, hold, dc. Gains interpolated in the measured speed.
+                npr = ipar[q0]
+                nz = ipar[q0 + 1]
+                ng = ipar[q0 + 2]
+                o_fx = npr
+                o_az = o_fx + nz
+                o_bz = o_az + nz * nz
+                o_cz = o_bz + nz
+                o_lz = o_cz + nz
+                gsz = o_lz + nz
+                blk0 = p0 + ng
+                tail = blk0 + ng * gsz
+                min_speed = par[tail]
+                t_on = par[tail + 1]
+                hold = par[tail + 2]
+                with_dc = par[tail + 3]
+                e0 = s0
+                u0 = s0 + npr
+                z0 = s0 + 2 * npr
+                held = z0 + nz
+                last = held + 1
+                idx = float(math.floor(sig[SIG_THETA_MEAS] * npr / TWO_PI + 1e-9))
+                if state[last] < -1e299:
+                    state[last] = idx - 1.0
+                spd_m = sig[SIG_SPEED_MEAS]
+                if abs(spd_m) < min_speed:
+                    # below the minimum speed: learning frozen (memories kept, aligned to the
+                    # angle), output held (hold = 1) or 0; the counter follows the angle
+                    state[last] = idx
+                    if hold == 0.0:
+                        state[held] = 0.0
+                elif spd_m < 0.0:
+                    # reverse rotation faster than the minimum speed: frozen as well, but the
+                    # counter keeps its high-water mark (it re-syncs below the minimum speed,
+                    # which any reversal passes through)
+                    if hold == 0.0:
+                        state[held] = 0.0
+                elif idx > state[last]:
+                    # forward (an index at or below the high-water mark, e.g. encoder jitter
+                    # back across a boundary, fires nothing)
+                    ek = sig[in_idx[i0]]
+                    recording = sig[SIG_T] < t_on - 1e-9 * dt
+                    # gain-schedule weights (clamped at the ends of the grid)
+                    g = 0
+                    w = 0.0
+                    if ng > 1:
+                        if spd_m >= par[p0 + ng - 1]:
+                            g = ng - 2
+                            w = 1.0
+                        elif spd_m > par[p0]:
+                            while par[p0 + g + 1] < spd_m:
+                                g += 1
+                            w = (spd_m - par[p0 + g]) / (par[p0 + g + 1] - par[p0 + g])
+                    ga = blk0 + g * gsz
+                    gb = ga + gsz if ng > 1 else ga
+                    w1 = 1.0 - w
+                    kk = state[last]
+                    while kk < idx:
+                        kk += 1.0
+                        sl = int(kk - npr * math.floor(kk / npr))
+                        if recording:
+                            # before switch-on: record the error memory only (no integration
+                            # while the output is off), alpha x = 0 in periodic steady state
+                            state[e0 + sl] = ek
+                            state[u0 + sl] = 0.0
+                            for i in range(nz):
+                                state[z0 + i] = 0.0
+                            state[held] = 0.0
+                            continue
+                        if with_dc != 0.0:
+                            ay = -(ek - state[e0 + sl])  # alpha y[k] = -alpha e[k]
+                            ubase = state[u0 + sl]  # u_r[k - N]
+                        else:
+                            # DC-free model: beta e = sum of the revolution's errors,
+                            # u_r[k] = beta u - sum of the other N - 1 control slots
+                            ay = -ek
+                            ubase = 0.0
+                            for j in range(npr):
+                                if j != sl:
+                                    ay -= state[e0 + j]
+                                    ubase -= state[u0 + j]
+                        acc = ay
+                        for j in range(nz):
+                            cj = w1 * par[ga + o_cz + j] + w * par[gb + o_cz + j]
+                            acc -= cj * state[z0 + j]
+                        for i in range(nz):  # current estimate of alpha x[k]
+                            li = w1 * par[ga + o_lz + i] + w * par[gb + o_lz + i]
+                            scratch[i] = state[z0 + i] + li * acc
+                        acc = (w1 * par[ga] + w * par[gb]) * ek
+                        for i in range(1, npr):
+                            j = sl - i
+                            if j < 0:
+                                j += npr
+                            acc += (w1 * par[ga + i] + w * par[gb + i]) * state[e0 + j]
+                        for i in range(nz):
+                            acc += (w1 * par[ga + o_fx + i] + w * par[gb + o_fx + i]) * \
+                                scratch[i]
+                        au = -acc  # Eq. 18: alpha u_r[k] = -F X[k]
+                        ur = ubase + au  # u_r[k] = u_r[k - N] + alpha u_r[k]
+                        state[e0 + sl] = ek
+                        state[u0 + sl] = ur
+                        for i in range(nz):
+                            acc = (w1 * par[ga + o_bz + i] + w * par[gb + o_bz + i]) * au
+                            for j in range(nz):
+                                r = o_az + i * nz + j
+                                acc += (w1 * par[ga + r] + w * par[gb + r]) * scratch[j]
+                            state[z0 + i] = acc
+                        state[held] = ur
+                    state[last] = idx
+                sig[out_idx[o0]] = state[held]
+            elif op == OP_DELAY:
+                # y[k] = u[k - L]; state per channel: u[k-1] .. u[k-L] (newest first)
+                ln = ipar[q0]
+                for i in range(no):
+                    sig[out_idx[o0 + i]] = state[s0 + i * ln + ln - 1]
         # ---- update phase of the blocks without direct feedthrough -----------------------
         for b in range(nb_):
             if feed[b]:
@@ -352,6 +476,12 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                     state[s0 + i] = scratch[m + i]
                 for j in range(m):
                     state[s0 + n + j] = scratch[j]
+            elif op == OP_DELAY:
+                for i in range(m):
+                    c0 = s0 + i * n
+                    for j in range(n - 1, 0, -1):
+                        state[c0 + j] = state[c0 + j - 1]
+                    state[c0] = scratch[i]
             elif op == OP_LTI:
                 a0 = p0
                 b0 = a0 + n * n

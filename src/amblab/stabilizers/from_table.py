@@ -22,6 +22,7 @@ from .cross_feedback import cross_feedback_stabilizer
 from .lqgi import MBC500_LQGI_WEIGHTS, design_lqgi
 from .mimo import block_diagonal
 from .pid import design_pid
+from .pid_eq4 import design_pid_eq4
 
 __all__ = ["STABILIZERS", "AxisDesigns", "siso_axes"]
 
@@ -130,6 +131,20 @@ def _pid(table: dict, plant: Plant, dt: float):
     return AxisDesigns(list(plant.outputs), designs, "pid"), block_diagonal(designs)
 
 
+def _pid_eq4(table: dict, plant: Plant, dt: float):
+    """Okada et al. Eq. 4 PID; ``sensor_gain`` [V/m] divides gains given per metre."""
+    defaults = {"kp": None, "ki": 0.0, "kd": 0.0, "tau_d_s": None, "sensor_gain": 1.0}
+    for key in ("kp", "tau_d_s"):
+        if key not in table and not all(key in a for a in table.get("axis", {}).values()):
+            raise ScenarioError(f"stabilizer.{key}", None, "a number (required for pid_eq4)")
+    defaults = {k: (0.0 if v is None else v) for k, v in defaults.items()}
+    designs = _designs(table, plant, dt, defaults, "pid_eq4",
+                       lambda sub, dt, p, name: design_pid_eq4(p["kp"], p["ki"], p["kd"],
+                                                               p["tau_d_s"], dt,
+                                                               p["sensor_gain"]))
+    return AxisDesigns(list(plant.outputs), designs, "pid_eq4"), block_diagonal(designs)
+
+
 def _given(table: dict, plant: Plant, dt: float):
     """A controller the user brings (Python API): ``{"type": "given", "controller": sys}``.
 
@@ -172,5 +187,6 @@ def _check_given(sys, plant: Plant, dt: float) -> control.StateSpace:
 
 #: stabilizer type -> function(table, plant, dt) -> (design, controller); the controller is a
 #: discrete StateSpace, or a callable speed_hz -> StateSpace for a speed-scheduled one
-STABILIZERS: dict[str, Callable] = {"lqgi": _lqgi, "pid": _pid, "given": _given,
-                                   "cross_feedback": cross_feedback_stabilizer}
+STABILIZERS: dict[str, Callable] = {"lqgi": _lqgi, "pid": _pid, "pid_eq4": _pid_eq4,
+                                    "given": _given,
+                                    "cross_feedback": cross_feedback_stabilizer}

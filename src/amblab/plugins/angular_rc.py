@@ -1,0 +1,223 @@
+"""Angular-coordinate optimal repetitive control (Okada, Nagai & Karino), plug-in ``angular_rc``.
+
+The design (angle-domain transform Eq. 6-8, expanded system Eq. 12-16, Riccati gains Eq.
+17-20) lives in :mod:`amblab.plugins.angular_rc_design` and is re-exported here. The plug-in
+adds one :meth:`~amblab.sim.program.LoopBuilder.angle_rc` block: it fires on the rotor-angle
+events (``N`` per revolution) inside the fixed-rate loop, holds its output between events and
+indexes its memories by the encoder index ``k mod N``.
+
+A plant of several decoupled axes (output ``i`` driven by control input ``i`` only, a
+block-diagonal stabilizer, e.g. the MBC500 preset) gets one independent controller per axis,
+each designed on its own stabilized axis.
+
+Scenario keys (``[[plugin]] type = "angular_rc"``; the paper's structure is
+``inject = "control"``, Eq. 5 ``B_c u_r``):
+
+``n``               samples per revolution ``N`` (default 15, the paper's)
+``speed_hz``        design speed [Hz] (required; the paper: 20)
+``q_e``, ``h``      weights ``Q(1,1)`` and ``h`` of Eq. 17 (default 10 and 1, the paper's)
+``q_x``             diagonal weights on ``alpha x`` (default none)
+``min_speed_hz``    below it (and in reverse) nothing is learned (default ``speed_hz / 2``)
+``gated``           output below ``min_speed_hz`` / in reverse: ``"zero"`` (default) or ``"hold"``
+``observer_ratio``  speed of the ``alpha x`` estimator (default 1e6)
+``schedule_hz``     gain scheduling: design speeds [Hz] (increasing; ``speed_hz`` is then the
+                    nominal one reported); the block interpolates the designs' gains linearly in
+                    the measured speed (default: no scheduling, the one design at ``speed_hz``);
+                    the default ``min_speed_hz`` is then half the lowest of them
+``internal_model``  ``"auto"`` (default), ``"alpha"`` (the paper's ``1 - z^-N``) or ``"no_dc"``
+                    (``(1 - z^-N)/(1 - z^-1)``; chosen by ``"auto"`` when the stabilizer has an
+                    integrator, which cancels the DC mode of ``1/alpha``)
+
+Below the minimum speed or in reverse rotation (Eq. 6 needs ``omega > 0``) the block does not
+fire: no learning, memories kept and still aligned to the angle (indexing by ``k mod N``). Its
+output is 0 by default (``gated = "zero"``: the loop is the certified stabilized loop, and at
+a stop, where an unbalance force vanishes, no stale correction is left as a static error) or
+held at its last value (``"hold"``: keeps a learned static correction, e.g. of a constant
+force, at the price of a static error ``G(1) u_r`` when the correction was a harmonic one).
+The event counter follows the angle, so resuming forward rotation causes no burst.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..analysis import residual as _residual  # noqa: F401  (registers its table)
+from ..errors import ConfigError, ScenarioError, UnstableDesignError
+from ..sim.program import LoopBuilder
+from .angular_rc_design import (
+    AngularRCDesign,
+    angle_domain_model,
+    design_angular_rc,
+    event_closed_loop,
+    expanded_system,
+    observer_gain,
+    riccati_gains,
+    stabilized_loop,
+)
+from .context import PluginContext
+
+__all__ = [
+    "angular_rc_plugin",
+    "add_angular_rc",
+    "AngularRCDesign",
+    "angle_domain_model",
+    "design_angular_rc",
+    "event_closed_loop",
+    "expanded_system",
+    "observer_gain",
+    "riccati_gains",
+    "stabilized_loop",
+]
+
+_KEYS = ("n", "speed_hz", "q_e", "h", "q_x", "min_speed_hz", "gated", "observer_ratio",
+         "internal_model", "schedule_hz")
+
+
+def add_angular_rc(b: LoopBuilder, des, name: str, u: str, y: str, *,
+                   min_speed_hz: float, t_on_s: float = 0.0, gated: str = "zero") -> None:
+    """Add the block of a design to a loop (Python API; the plug-in calls it).
+
+    ``des`` is one :class:`AngularRCDesign`, or a list of designs at increasing speeds (same
+    ``N``, model size and internal model): gain scheduling, the block interpolates their
+    coefficients linearly in the measured speed at each event (clamped at the ends).
+    """
+    if isinstance(des, AngularRCDesign):
+        b.angle_rc(name, u, y, f_e=des.f_e, f_x=des.f_x, a_z=des.a, b_z=des.b.ravel(),
+                   c_z=des.c.ravel(), l_z=des.obs_gain, min_speed_hz=min_speed_hz,
+                   t_on_s=t_on_s, gated=gated, dc=des.dc)
+        return
+    ds = list(des)
+    if not ds or any(d.n != ds[0].n or d.dc != ds[0].dc for d in ds):
+        raise ConfigError("des", len(ds), "designs with the same N and internal model")
+    b.angle_rc(name, u, y, f_e=[d.f_e for d in ds], f_x=[d.f_x for d in ds],
+               a_z=[d.a for d in ds], b_z=[d.b.ravel() for d in ds],
+               c_z=[d.c.ravel() for d in ds], l_z=[d.obs_gain for d in ds],
+               min_speed_hz=min_speed_hz, t_on_s=t_on_s, gated=gated, dc=ds[0].dc,
+               grid_hz=[d.speed_hz for d in ds])
+
+
+def _num(table: dict, key: str, fld: str, default, *, positive=True) -> float:
+    v = table.get(key, default)
+    if v is None or isinstance(v, bool) or not isinstance(v, int | float) or \
+            not math.isfinite(v) or (positive and v <= 0) or v < 0:
+        raise ScenarioError(f"{fld}.{key}", v, "a finite number > 0" if positive
+                            else "a finite number >= 0")
+    return float(v)
+
+
+def angular_rc_plugin(b: LoopBuilder, table: dict, fld: str, ctx: PluginContext) -> str:
+    """Builder of ``[[plugin]] type = "angular_rc"`` (keys: module docstring).
+
+    Returns
+    -------
+    str
+        Name of the raw output signal (the repetitive input ``u_r`` [V]).
+    """
+    extra = sorted(set(table) - set(_KEYS))
+    if extra:
+        raise ScenarioError(f"{fld}.{extra[0]}", table[extra[0]],
+                            f"one of {sorted(_KEYS)} (or the common keys on_s, inject, name)")
+    plant = ctx.plant
+    n = table.get("n", 15)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 2:
+        raise ScenarioError(f"{fld}.n", n, "an integer number of samples per revolution >= 2")
+    speed = _num(table, "speed_hz", fld, None)
+    sched = table.get("schedule_hz")
+    if sched is not None:
+        ok = isinstance(sched, list) and len(sched) >= 2 and all(
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and
+            v > 0 for v in sched) and all(b_ > a_ for a_, b_ in zip(sched, sched[1:],
+                                                                    strict=False))
+        if not ok:
+            raise ScenarioError(f"{fld}.schedule_hz", sched,
+                                "a list of >= 2 increasing design speeds > 0 [Hz]")
+    grid = [float(v) for v in sched] if sched is not None else [speed]
+    min_speed = _num(table, "min_speed_hz", fld, 0.5 * min(grid), positive=False)
+    gated = table.get("gated", "zero")
+    if gated not in ("hold", "zero"):
+        raise ScenarioError(f"{fld}.gated", gated, '"hold" or "zero"')
+    q_x = table.get("q_x")
+    name = f"plugin{ctx.index}"
+    try:
+        axes = _axis_models(plant.statespace(speed), ctx.controller_at(speed), fld)
+        reps, outs = {}, []
+        for i, (p_i, c_i) in enumerate(axes):
+            model = stabilized_loop(p_i, c_i, inject=ctx.inject)
+            designs = [design_angular_rc(model, s_, n, q_e=_num(table, "q_e", fld, 10.0),
+                                         h=_num(table, "h", fld, 1.0), q_x=q_x,
+                                         observer_ratio=_num(table, "observer_ratio", fld,
+                                                             1e6),
+                                         internal_model=table.get("internal_model", "auto"))
+                       for s_ in grid]
+            des = designs[0] if len(designs) == 1 else designs
+            err = ctx.error if len(axes) == 1 else f"{ctx.error}[{i}]"
+            out = f"{name}_raw" if len(axes) == 1 else f"{name}_ax{i}"
+            add_angular_rc(b, des, f"{name}_{i}" if len(axes) > 1 else name, err, out,
+                           min_speed_hz=min_speed, t_on_s=ctx.on_s, gated=gated)
+            outs.append(out)
+            reps[plant.outputs[i]] = _report(designs, model, min_speed, gated, ctx.speed_hz)
+    except ConfigError as exc:
+        raise ScenarioError(f"{fld}.{exc.field}", exc.value, exc.allowed) from None
+    except UnstableDesignError as exc:
+        raise UnstableDesignError(f"{fld}: {exc}") from None
+    if len(axes) > 1:
+        b.gain(f"{name}_cat", np.eye(len(axes)), u=outs, y=f"{name}_raw")
+        ctx.reports["angular_rc"] = {"n": n, "speed_hz": speed, "axes": reps}
+    else:
+        ctx.reports["angular_rc"] = next(iter(reps.values()))
+    return f"{name}_raw"
+
+
+def _report(designs: list, model, min_speed: float, gated: str, speeds) -> dict:
+    des = designs[0]
+    rep = des.report()
+    rep.update(min_speed_hz=min_speed, gated=gated)
+    if len(designs) > 1:
+        rep["schedule_hz"] = [d.speed_hz for d in designs]
+        rep["scheduled"] = [d.report() for d in designs]
+        return rep
+    lo = max(min_speed, float(np.min(np.abs(speeds))))
+    hi = float(np.max(np.abs(speeds)))
+    if hi > 0 and hi >= lo:
+        grid = sorted({lo, des.speed_hz, hi}) if lo > 0 else sorted({des.speed_hz, hi})
+        rep["per_rev_radius_at_hz"] = {
+            f"{s:g}": float(max(abs(np.linalg.eigvals(des.at_speed(s, model))))) for s in grid}
+    return rep
+
+
+def _axis_models(plant_ss, c1, fld: str):
+    """Per-axis (SISO plant, SISO C1) of decoupled axes (output i, control input i)."""
+    import control
+
+    from ..sim.program import block_components
+
+    nu = c1.noutputs
+    p = plant_ss.noutputs
+    if p == 1 and nu == 1:
+        return [(plant_ss, c1)]
+    if nu != p:
+        raise ScenarioError(f"{fld}.type", "angular_rc",
+                            "a plant with as many control inputs as outputs (decoupled axes)")
+    out = []
+    pa, pb, pc, pd = (np.asarray(m, float) for m in (plant_ss.A, plant_ss.B[:, :nu],
+                                                     plant_ss.C, plant_ss.D[:, :nu]))
+    ca, cb, cc, cd = (np.atleast_2d(np.asarray(m, float)) for m in (c1.A, c1.B, c1.C, c1.D))
+    p_parts = {int(o[0]): (st, ins) for st, ins, o in block_components(pa, pb, pc, pd)
+               if len(o) == 1}
+    c_parts = {int(o[0]): (st, ins) for st, ins, o in block_components(ca, cb, cc, cd)
+               if len(o) == 1}
+    for i in range(p):
+        if i not in p_parts or list(p_parts[i][1]) != [i] or i not in c_parts or \
+                list(c_parts[i][1]) not in ([i], []):
+            raise ScenarioError(f"{fld}.type", "angular_rc",
+                                "structurally decoupled axes (output i driven by control "
+                                "input i only, a block-diagonal stabilizer)")
+        st, _ = p_parts[i]
+        sc, _ = c_parts[i]
+        out.append((control.ss(pa[np.ix_(st, st)], pb[np.ix_(st, [i])], pc[np.ix_([i], st)],
+                               pd[np.ix_([i], [i])]),
+                    control.ss(ca[np.ix_(sc, sc)], cb[np.ix_(sc, [i])], cc[np.ix_([i], sc)],
+                               cd[np.ix_([i], [i])], c1.dt)))
+    return out
