@@ -31,6 +31,8 @@ __all__ = [
     "OP_TVSOS",
     "OP_ANGLE_LTI",
     "OP_MODULATE",
+    "OP_RESONATOR",
+    "OP_ZPEC_GAIN",
     "SIG_T",
     "SIG_SPEED",
     "SIG_THETA",
@@ -48,6 +50,8 @@ OP_GATE = 4  # y = u for t_on <= t < t_off, else 0
 OP_TVSOS = 5  # cascade of biquads whose coefficients follow the measured speed
 OP_ANGLE_LTI = 6  # discrete state space advanced on rotor-angle events, output held
 OP_MODULATE = 7  # y = u cos(order * theta_meas + phase): coefficients driven by the angle
+OP_RESONATOR = 9  # Kang & Tsao (2016) internal model z^m L/(1 - L), lifted, speed-following
+OP_ZPEC_GAIN = 10  # y = u / gamma(measured speed), ZPEC scaling chosen over the peaks
 
 SIG_T = 0
 SIG_SPEED = 1
@@ -194,6 +198,74 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                     state[s0 + 2 * sct + 1] = bb2 * x - aa2 * y
                     x = y
                 sig[out_idx[o0]] = x
+            elif op == OP_RESONATOR:
+                # Kang & Tsao (2016) Eq. 5, 7, 8, 16, 18 with the preview z^m absorbed
+                # (Sect. 3.2.3): q = z^m L s, s = e + z^-m q, L = prod_stages (1 - H_n),
+                # H_n = prod_k Eq. 5 sections in z^-n at cos(n w_k). State layout: q delay line
+                # (m, oldest first) | per stage, per peak: s1 line (n) | s2 line (n).
+                npk = ipar[q0]
+                nst = ipar[q0 + 1]
+                mm = ipar[q0 + 2]
+                spd = sig[SIG_SPEED_MEAS]
+                x = sig[in_idx[i0]] + state[s0]
+                pos = s0 + mm
+                last_nl = -1
+                for st in range(nst):
+                    nl = ipar[q0 + 3 + st]
+                    if nl != last_nl:
+                        for pk in range(npk):
+                            fk = par[p0 + 4 * pk] * spd + par[p0 + 4 * pk + 1]
+                            scratch[pk] = math.cos(TWO_PI * fk * dt * nl)
+                        last_nl = nl
+                    acc_out = 0.0
+                    for pk in range(npk):
+                        cw = scratch[pk]
+                        rho = par[p0 + 4 * pk + 2]
+                        beta = par[p0 + 4 * pk + 3]
+                        y = x + state[pos]
+                        n1 = -2.0 * beta * cw * x + 2.0 * rho * cw * y + state[pos + nl]
+                        n2 = beta * beta * x - rho * rho * y
+                        for j in range(nl - 1):
+                            state[pos + j] = state[pos + j + 1]
+                            state[pos + nl + j] = state[pos + nl + j + 1]
+                        state[pos + nl - 1] = n1
+                        state[pos + 2 * nl - 1] = n2
+                        acc_out += n1
+                        x = y
+                        pos += 2 * nl
+                    # z^n (1 - H_n) x: minus the sum of the heads just written (b0 = 1)
+                    x = -acc_out
+                for j in range(mm - 1):
+                    state[s0 + j] = state[s0 + j + 1]
+                state[s0 + mm - 1] = x
+                sig[out_idx[o0]] = x
+            elif op == OP_ZPEC_GAIN:
+                # Kang & Tsao (2016) Eq. 11: y = u / gamma, gamma from g_k = prod_u |e^jw_k - b_u|^2
+                npk = ipar[q0]
+                nu = ipar[q0 + 1]
+                mode = ipar[q0 + 2]
+                spd = sig[SIG_SPEED_MEAS]
+                gmin = 1e300
+                gmax = -1e300
+                g0 = 1.0
+                for pk in range(npk):
+                    w = TWO_PI * (par[p0 + pk] * spd + par[p0 + npk + pk]) * dt
+                    cw = math.cos(w)
+                    sw = 0.0
+                    g = 1.0
+                    for j in range(nu):
+                        br = par[p0 + 2 * npk + 2 * j]
+                        bi = par[p0 + 2 * npk + 2 * j + 1]
+                        if bi != 0.0 and sw == 0.0:
+                            sw = math.sin(w)
+                        g *= 1.0 + br * br + bi * bi - 2.0 * (br * cw + bi * sw)
+                    if pk == 0:
+                        g0 = g
+                    gmin = min(gmin, g)
+                    gmax = max(gmax, g)
+                gam = g0 if mode == 1 else 0.5 * (gmin + gmax)
+                for i in range(no):
+                    sig[out_idx[o0 + i]] = sig[in_idx[i0 + i]] / gam
             elif op == OP_MODULATE:
                 cth = math.cos(par[p0] * sig[SIG_THETA_MEAS] + par[p0 + 1])
                 for i in range(no):

@@ -78,8 +78,44 @@ def _block_sys(prog: Program, spec, speed_hz: float, t_s: float) -> control.Stat
         w = prog.width(spec.output)
         one = control.ss(sys)
         return control.append(*([one] * w)) if w > 1 else one
+    if spec.kind == "resonator":
+        one = _resonator_lti(d, speed_hz, dt)
+        w = prog.width(spec.output)
+        return control.append(*([one] * w)) if w > 1 else one
+    if spec.kind == "zpec_gain":
+        g = []
+        for o, fx in zip(d["orders"], d["fixed_hz"], strict=True):
+            zz = np.exp(2j * np.pi * (o * speed_hz + fx) * dt)
+            g.append(float(np.prod(np.abs(zz - d["zeros"]) ** 2)))
+        gam = g[0] if d["mode"] == "fundamental" else 0.5 * (min(g) + max(g))
+        w = prog.width(spec.output)
+        return control.ss([], [], [], np.eye(w) / gam, dt)
     raise ConfigError(f"block {spec.name}.kind", spec.kind,
                       "a block that is LTI at constant speed (not angle-triggered)")
+
+
+def _resonator_lti(d: dict, speed_hz: float, dt: float) -> control.StateSpace:
+    """Kang & Tsao (2016) z^m L / (1 - L) frozen at a speed, built with python-control."""
+    ltil = None
+    for n in d["stages"]:
+        h = None
+        for o, fx, rho, beta in zip(d["orders"], d["fixed_hz"], d["rho"], d["beta"],
+                                    strict=True):
+            c = math.cos(2 * math.pi * (o * speed_hz + fx) * dt * n)   # Eq. 16: cos(n w_k)
+            num = np.zeros(2 * n + 1)
+            den = np.zeros(2 * n + 1)
+            num[[0, n, 2 * n]] = [1.0, -2 * beta * c, beta * beta]
+            den[[0, n, 2 * n]] = [1.0, -2 * rho * c, rho * rho]
+            sec = control.ss(control.tf(num, den, dt))
+            h = sec if h is None else control.series(h, sec)
+        # 1 - H_n has relative degree n: z^n (1 - H_n) = (A, B, -C A^n, -C A^(n-1) B)
+        a, b, c_ = np.asarray(h.A), np.asarray(h.B), -np.asarray(h.C)
+        an1 = np.linalg.matrix_power(a, n - 1)
+        stage = control.ss(a, b, c_ @ an1 @ a, c_ @ an1 @ b, dt)
+        ltil = stage if ltil is None else control.series(ltil, stage)
+    m = sum(d["stages"])
+    delay = control.ss(control.tf([1.0], [1.0] + [0.0] * m, dt))
+    return control.feedback(ltil, delay, sign=1)   # q = Ltil (e + z^-m q)
 
 
 def assemble_lti(prog: Program, speed_hz: float = 0.0, *, outputs: Sequence[str] | None = None,

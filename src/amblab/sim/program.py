@@ -46,8 +46,8 @@ class BlockSpec:
     Attributes
     ----------
     kind : str
-        ``plant``, ``lti``, ``sum``, ``gain``, ``gate``, ``tvsos``, ``modulate`` or
-        ``angle_lti``.
+        ``plant``, ``lti``, ``sum``, ``gain``, ``gate``, ``tvsos``, ``modulate``,
+        ``angle_lti``, ``resonator`` or ``zpec_gain``.
     name : str
         Block name (unique).
     inputs : list of str
@@ -339,6 +339,70 @@ class LoopBuilder:
                 raise ConfigError(f"{name}.sections[{i}].kind", kind, '"notch" or "fixed"')
         self._add(BlockSpec("tvsos", name, [u], y, {"sections": np.array(secs, float)}))
 
+    def resonator(self, name: str, u: str, y: str, orders: Sequence[float],
+                  rho: Sequence[float], beta: Sequence[float], stages: Sequence[int],
+                  fixed_hz: Sequence[float] | None = None) -> None:
+        """Speed-following internal model with the preview absorbed (Kang & Tsao 2016).
+
+        SISO: ``q = z^m L s``, ``s = e + z^-m q`` with ``L = prod_s (1 - H_{n_s})``, ``H_n``
+        the cascade of Eq. 5 notches at ``orders[k] * speed_meas_hz`` lifted to ``z^-n``
+        (Eq. 16) and ``m = sum(stages)``; at a frozen speed ``q = z^m L / (1 - L) e``
+        (Eq. 8). Coefficients follow the measured speed every tick, state kept (direct
+        form II transposed delay lines).
+
+        Parameters
+        ----------
+        name : str
+        u, y : str
+            Input (error, one channel) and output signal.
+        orders, rho, beta : sequences of float
+            Per peak: frequency as a multiple of the measured speed, pole and zero radii
+            (``0 <= rho < beta <= 1``).
+        stages : sequence of int
+            Lift ``n_s >= 1`` of each factor ``1 - H_n`` (``[1, m - 1]``: Eq. 18).
+        fixed_hz : sequence of float, optional
+            Per peak, a fixed frequency [Hz] added to ``order * speed`` (a peak at a fixed
+            frequency has ``order = 0``).
+        """
+        orders = [float(o) for o in orders]
+        fixed = [0.0] * len(orders) if fixed_hz is None else [float(f) for f in fixed_hz]
+        if len(fixed) != len(orders) or not all(map(math.isfinite, fixed)):
+            raise ConfigError(f"{name}.fixed_hz", fixed_hz, "one finite frequency per peak")
+        rho = [float(r) for r in rho]
+        beta = [float(b_) for b_ in beta]
+        if not orders or len(rho) != len(orders) or len(beta) != len(orders):
+            raise ConfigError(f"{name}.orders", orders, "one rho and one beta per peak")
+        for k, (o, r, b_) in enumerate(zip(orders, rho, beta, strict=True)):
+            if not (math.isfinite(o) and 0 <= r < b_ <= 1):
+                raise ConfigError(f"{name}.peak[{k}]", (o, r, b_),
+                                  "a finite order and 0 <= rho < beta <= 1")
+        stages = [int(n) for n in stages]
+        if not stages or min(stages) < 1:
+            raise ConfigError(f"{name}.stages", stages, "lifts >= 1 (at least one)")
+        self._add(BlockSpec("resonator", name, [u], y,
+                            {"orders": orders, "rho": rho, "beta": beta, "stages": stages,
+                             "fixed_hz": fixed}))
+
+    def zpec_gain(self, name: str, u: str, y: str, orders: Sequence[float],
+                  unstable_zeros: Sequence[complex], mode: str = "minimax",
+                  fixed_hz: Sequence[float] | None = None) -> None:
+        """``y = u / gamma(speed_meas_hz)``, the ZPEC scaling of Kang & Tsao (2016) Eq. 11.
+
+        ``g_k = prod_u |exp(j 2 pi orders[k] f dt) - b_u|^2``; ``gamma = (min_k g_k +
+        max_k g_k) / 2`` (``"minimax"``) or ``g_0`` (``"fundamental"``); peak ``k`` is at
+        ``orders[k] * speed_meas_hz + fixed_hz[k]`` [Hz].
+        """
+        if mode not in ("minimax", "fundamental"):
+            raise ConfigError(f"{name}.mode", mode, '"minimax" or "fundamental"')
+        bz = np.atleast_1d(np.asarray(unstable_zeros, complex))
+        orders = [float(o) for o in orders]
+        fixed = [0.0] * len(orders) if fixed_hz is None else [float(f) for f in fixed_hz]
+        if not orders or not all(map(math.isfinite, orders + fixed)) or \
+                len(fixed) != len(orders):
+            raise ConfigError(f"{name}.orders", orders, "finite peak orders (and fixed_hz)")
+        self._add(BlockSpec("zpec_gain", name, [u], y,
+                            {"orders": orders, "zeros": bz, "mode": mode, "fixed_hz": fixed}))
+
     def modulate(self, y: str, u: str, order: float, phase_rad: float = 0.0) -> None:
         """``y = u cos(order * theta_meas + phase_rad)``: a gain driven by the rotor angle.
 
@@ -527,6 +591,23 @@ def _lower(s: BlockSpec, in_idx: np.ndarray, out_idx: np.ndarray, dt: float):
         for ch in range(len(in_idx)):
             yield (K.OP_TVSOS, 1, in_idx[ch : ch + 1], out_idx[ch : ch + 1], secs.ravel(),
                    np.array([len(secs)], np.int64), np.zeros(2 * len(secs)))
+    elif s.kind == "resonator":
+        npk = len(d["orders"])
+        par = np.array([v for k in range(npk) for v in
+                        (d["orders"][k], d["fixed_hz"][k], d["rho"][k], d["beta"][k])], f64)
+        st = d["stages"]
+        ipar = np.array([npk, len(st), sum(st), *st], np.int64)
+        nstate = sum(st) + sum(2 * npk * n for n in st)
+        for ch in range(len(in_idx)):
+            yield (K.OP_RESONATOR, 1, in_idx[ch : ch + 1], out_idx[ch : ch + 1], par, ipar,
+                   np.zeros(nstate))
+    elif s.kind == "zpec_gain":
+        bz = d["zeros"]
+        par = np.concatenate([np.asarray(d["orders"], f64), np.asarray(d["fixed_hz"], f64),
+                              np.column_stack([bz.real, bz.imag]).ravel()])
+        ipar = np.array([len(d["orders"]), len(bz), 1 if d["mode"] == "fundamental" else 0],
+                        np.int64)
+        yield (K.OP_ZPEC_GAIN, 1, in_idx, out_idx, par, ipar, np.zeros(0))
     else:  # pragma: no cover - guarded by the builder methods
         raise ConfigError("block.kind", s.kind, "a known block kind")
 
