@@ -10,6 +10,7 @@ from .mbc500 import (
     mbc500_zpk,
     tr_to_ends,
 )
+from .mbc500_flex import bending_factor, mbc500_flex_axis, mbc500_flex_plant
 
 __all__ = [
     "Plant",
@@ -20,4 +21,7 @@ __all__ = [
     "mbc500_data",
     "ends_to_tr",
     "tr_to_ends",
+    "bending_factor",
+    "mbc500_flex_axis",
+    "mbc500_flex_plant",
 ]

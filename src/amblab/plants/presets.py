@@ -10,6 +10,7 @@ from ..errors import ConfigError, ScenarioError
 from ..systems import as_statespace
 from .base import Plant
 from .mbc500 import mbc500_plant
+from .mbc500_flex import mbc500_flex_plant
 
 __all__ = ["PLANT_PRESETS", "custom_plant"]
 
@@ -23,6 +24,14 @@ def _keys(table: dict, allowed: set[str], fld: str) -> None:
 def _mbc500(table: dict) -> Plant:
     _keys(table, {"preset"}, "plant")
     return mbc500_plant()
+
+
+def _mbc500_flex(table: dict) -> Plant:
+    _keys(table, {"preset", "mode_hz", "zeta", "residue"}, "plant")
+    try:
+        return mbc500_flex_plant(table.get("mode_hz"), table.get("zeta"), table.get("residue"))
+    except ConfigError as exc:
+        raise ScenarioError(f"plant.{exc.field}", exc.value, exc.allowed) from None
 
 
 def custom_plant(table: dict) -> Plant:
@@ -67,4 +76,5 @@ def custom_plant(table: dict) -> Plant:
 
 
 #: preset name -> function(scenario [plant] table) -> Plant
-PLANT_PRESETS: dict[str, Callable[[dict], Plant]] = {"mbc500": _mbc500, "custom": custom_plant}
+PLANT_PRESETS: dict[str, Callable[[dict], Plant]] = {"mbc500": _mbc500, "custom": custom_plant,
+                                                     "mbc500-flex": _mbc500_flex}

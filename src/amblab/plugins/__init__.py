@@ -10,8 +10,9 @@ issues register theirs here.
 from collections.abc import Callable
 
 from .lti import lti_plugin
+from .resonator_plugin import resonator_plugin
 
-__all__ = ["PLUGINS", "lti_plugin"]
+__all__ = ["PLUGINS", "lti_plugin", "resonator_plugin"]
 
 #: plug-in type -> builder function (see the module docstring)
-PLUGINS: dict[str, Callable] = {"lti": lti_plugin}
+PLUGINS: dict[str, Callable] = {"lti": lti_plugin, "resonator": resonator_plugin}

@@ -146,7 +146,7 @@ def zpec_g(unstable_zeros, omega_rad) -> np.ndarray:
 
 
 def zpec_gamma(unstable_zeros, orders: Sequence[float], speed_hz: float, dt: float,
-               mode: str = "minimax") -> float:
+               mode: str = "minimax", fixed_hz: Sequence[float] | None = None) -> float:
     """ZPEC scaling ``gamma`` at a speed, chosen over the peaks (see the module notes).
 
     Parameters
@@ -160,6 +160,8 @@ def zpec_gamma(unstable_zeros, orders: Sequence[float], speed_hz: float, dt: flo
     dt : float
         Sample period [s].
     mode : {"minimax", "fundamental"}
+    fixed_hz : sequence of float, optional
+        Fixed frequency [Hz] added to each peak's ``order * speed_hz``.
 
     Returns
     -------
@@ -168,7 +170,8 @@ def zpec_gamma(unstable_zeros, orders: Sequence[float], speed_hz: float, dt: flo
     """
     if mode not in GAMMA_MODES:
         raise ConfigError("gamma", mode, f"one of {GAMMA_MODES}")
-    g = zpec_g(unstable_zeros, 2 * np.pi * np.asarray(orders, float) * speed_hz * dt)
+    fx = np.zeros(len(orders)) if fixed_hz is None else np.asarray(fixed_hz, float)
+    g = zpec_g(unstable_zeros, 2 * np.pi * (np.asarray(orders, float) * speed_hz + fx) * dt)
     if mode == "fundamental":
         return float(g[0])
     return float(0.5 * (g.min() + g.max()))
@@ -294,20 +297,23 @@ class InversionDesign:
     design_orders: list = field(default_factory=list)
     design_speed_hz: float = 0.0
     notch: np.ndarray | None = None
+    design_fixed_hz: list = field(default_factory=list)
 
-    def gamma(self, speed_hz: float, orders: Sequence[float] | None = None) -> float:
-        """``gamma`` at a speed (1 for ZMEC)."""
+    def gamma(self, speed_hz: float) -> float:
+        """``gamma`` at a speed [Hz] over the design peaks (1 for ZMEC)."""
         if self.method != "zpec":
             return 1.0
-        orders = self.design_orders if orders is None else orders
-        return zpec_gamma(self.unstable_zeros, orders, speed_hz, self.dt, self.gamma_mode)
+        fx = self.design_fixed_hz or None
+        return zpec_gamma(self.unstable_zeros, self.design_orders, speed_hz, self.dt,
+                          self.gamma_mode, fx)
 
     def response(self, f_hz, speed_hz: float) -> np.ndarray:
         """Non-causal ``F(e^{j 2 pi f dt})`` including the preview and ``1/gamma``."""
         f = np.atleast_1d(np.asarray(f_hz, float))
         z = np.exp(2j * np.pi * f * self.dt)
-        return np.atleast_1d(freqresp(self.f_causal, f)) * z ** self.preview / \
-            self.gamma(speed_hz)
+        from .checks import fast_freqresp
+
+        return fast_freqresp(self.f_causal, f) * z ** self.preview / self.gamma(speed_hz)
 
     def report(self) -> dict:
         """JSON-able summary."""
@@ -357,7 +363,8 @@ def _with_notch(f: control.StateSpace, sec, dt: float) -> control.StateSpace:
 
 def design_zpec(g, orders: Sequence[float] = (1.0,), *, gamma: str = "minimax",
                 notch: dict | None = None, cancel_tol: float = 1e-9,
-                unstable_tol: float = 0.0) -> InversionDesign:
+                unstable_tol: float = 0.0,
+                fixed_hz: Sequence[float] | None = None) -> InversionDesign:
     """ZPEC inversion of a stable discrete closed loop, Kang & Tsao (2016) Eq. 11 and 14.
 
     Parameters
@@ -375,6 +382,8 @@ def design_zpec(g, orders: Sequence[float] = (1.0,), *, gamma: str = "minimax",
         Relative distance under which a pole and a zero of ``G`` cancel.
     unstable_tol : float
         Zeros with ``|z| >= 1 - unstable_tol`` are inverted as unstable.
+    fixed_hz : sequence of float, optional
+        Fixed frequency [Hz] added to each peak (``orders * speed + fixed_hz``).
 
     Returns
     -------
@@ -402,12 +411,14 @@ def design_zpec(g, orders: Sequence[float] = (1.0,), *, gamma: str = "minimax",
     sec = _notch_section(notch, dt)
     f = _with_notch(from_zpk(zeros, poles, gain, dt), sec, dt)
     return InversionDesign("zpec", f, d + nu, d, bm, bp, p, k, dt, gamma, [],
-                           [float(o) for o in orders], 0.0, sec)
+                           [float(o) for o in orders], 0.0, sec,
+                           [0.0] * len(orders) if fixed_hz is None else list(fixed_hz))
 
 
 def design_zmec(g, speed_hz: float, orders: Sequence[float] = (1.0,), *, r: float = 0.9,
                 notch: dict | None = None, cancel_tol: float = 1e-9,
-                unstable_tol: float = 0.0, iterations: int = 50) -> InversionDesign:
+                unstable_tol: float = 0.0, iterations: int = 50,
+                fixed_hz: Sequence[float] | None = None) -> InversionDesign:
     """ZMEC inversion with automatic Eq. 13 all-pass phase compensation (Eq. 12-13, 15).
 
     One all-pass section per peak whose ``F G`` has a phase error; with several peaks the
@@ -424,7 +435,7 @@ def design_zmec(g, speed_hz: float, orders: Sequence[float] = (1.0,), *, r: floa
         Peak frequencies as multiples of the speed.
     r : float
         All-pass sharpness ``r`` of Eq. 13.
-    notch, cancel_tol, unstable_tol
+    notch, cancel_tol, unstable_tol, fixed_hz
         As :func:`design_zpec`.
     iterations : int
         Maximum Gauss-Seidel sweeps.
@@ -445,7 +456,8 @@ def design_zmec(g, speed_hz: float, orders: Sequence[float] = (1.0,), *, r: floa
     gain = 1.0 / (k * float(np.real(np.prod(-bm)))) if nu else 1.0 / k
     f0 = from_zpk(p, poles, gain, dt)
     sec = _notch_section(notch, dt)
-    w = 2 * np.pi * np.asarray(orders, float) * speed_hz * dt
+    fx = np.zeros(len(orders)) if fixed_hz is None else np.asarray(fixed_hz, float)
+    w = 2 * np.pi * (np.asarray(orders, float) * speed_hz + fx) * dt
     if np.any(w >= np.pi) or np.any(w <= 0):
         raise ConfigError("orders", list(orders), "peak frequencies in (0, Nyquist)")
 
@@ -479,4 +491,4 @@ def design_zmec(g, speed_hz: float, orders: Sequence[float] = (1.0,), *, r: floa
         f = control.series(f, control.ss(control.tf(s[:3], s[3:], dt)))
     f = _with_notch(f, sec, dt)
     return InversionDesign("zmec", f, d, d, bm, bp, p, k, dt, "none", sections,
-                           [float(o) for o in orders], float(speed_hz), sec)
+                           [float(o) for o in orders], float(speed_hz), sec, list(fx))

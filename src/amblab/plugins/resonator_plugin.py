@@ -1,0 +1,282 @@
+"""The resonator plug-in: per-axis design and its blocks in the loop (``type = "resonator"``).
+
+Per axis ``i`` of a decoupled plant (Kang & Tsao 2016 Fig. 5-6)::
+
+    e[i] -> resonator q = z^m L/(1 - L) e  -> [1/gamma(speed)] -> F_c (LTI, + notch) -> w[i]
+
+with ``u = C1 (e + w)`` (the runner adds ``w`` at C1's input). ``F = z^m F_c`` is ZPEC or
+ZMEC of ``G_i = P_i C1_i / (1 + P_i C1_i)``; the ZPEC ``1/gamma`` follows the measured speed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from ..errors import ConfigError, ScenarioError
+from ..sim.program import LoopBuilder, block_components
+from .inversion import InversionDesign, closed_loop_plant, design_zmec, design_zpec
+from .resonator import LIFTINGS, Peak, PeakFilter, lift_stages, peaks_from_table
+
+__all__ = [
+    "AxisResonator",
+    "design_axis_resonator",
+    "add_resonator_blocks",
+    "split_axes",
+    "resonator_plugin",
+    "METHODS",
+]
+
+METHODS = ("zpec", "zmec")
+
+
+@dataclass
+class AxisResonator:
+    """The plug-in of one axis.
+
+    Attributes
+    ----------
+    axis : str
+    peak_filter : PeakFilter
+        ``L`` lifted to the inversion's preview.
+    inversion : InversionDesign
+    g_design : control.StateSpace
+        Closed loop ``G`` the inversion was designed on.
+    """
+
+    axis: str
+    peak_filter: PeakFilter
+    inversion: InversionDesign
+    g_design: control.StateSpace
+
+    @property
+    def dt(self) -> float:
+        """Sample period [s]."""
+        return self.peak_filter.dt
+
+    def f(self, f_hz, speed_hz: float) -> np.ndarray:
+        """Non-causal inversion ``F(e^jw)`` (preview and ``1/gamma`` included)."""
+        return self.inversion.response(f_hz, speed_hz)
+
+    def cr(self, f_hz, speed_hz: float) -> np.ndarray:
+        """Plug-in ``C_r = D F`` (Eq. 3) on a grid [Hz] at a speed [Hz]."""
+        return self.peak_filter.d(f_hz, speed_hz) * self.f(f_hz, speed_hz)
+
+    def report(self) -> dict:
+        """JSON-able design summary."""
+        return {"axis": self.axis, "stages": list(self.peak_filter.stages),
+                "peaks": [{"order": p.order, "fixed_hz": p.fixed_hz, "rho": p.rho,
+                           "beta": p.beta} for p in self.peak_filter.peaks],
+                **self.inversion.report()}
+
+
+def design_axis_resonator(g, peaks: Sequence[Peak], *, method: str = "zpec",
+                          lifting: str = "eq18", gamma: str = "minimax",
+                          speed_hz: float | None = None, allpass_r: float = 0.9,
+                          notch: dict | None = None, cancel_tol: float = 1e-9,
+                          axis: str = "axis") -> AxisResonator:
+    """Design the plug-in of one axis on its pre-stabilized loop ``G``.
+
+    Parameters
+    ----------
+    g : discrete SISO system
+        ``G = P C1 / (1 + P C1)`` (:func:`amblab.plugins.inversion.closed_loop_plant`).
+    peaks : sequence of Peak
+    method : {"zpec", "zmec"}
+    lifting : {"eq18", "upsampled", "cascade"}
+        How ``L`` absorbs the preview (:mod:`.resonator`).
+    gamma : {"minimax", "fundamental"}
+        ZPEC scaling over the peaks.
+    speed_hz : float, optional
+        Design speed [Hz] of the ZMEC all-pass (required for ZMEC).
+    allpass_r : float
+        Starting sharpness of the ZMEC all-pass.
+    notch : dict, optional
+        ``{"freq_hz": ..., "q": ...}`` in series with ``F``.
+    cancel_tol : float
+        Pole/zero cancellation tolerance of ``G``.
+    axis : str
+        Name used in messages.
+
+    Returns
+    -------
+    AxisResonator
+
+    Examples
+    --------
+    >>> from amblab.plants import mbc500_axis
+    >>> from amblab.stabilizers.lqgi import design_lqgi, MBC500_LQGI_WEIGHTS
+    >>> c1 = design_lqgi(mbc500_axis("YT"), 1e-4, **MBC500_LQGI_WEIGHTS).controller
+    >>> g = closed_loop_plant(mbc500_axis("YT"), c1)
+    >>> r = design_axis_resonator(g, [Peak(1.0, 0.995)])
+    >>> r.peak_filter.stages, r.inversion.preview
+    ((1, 1), 2)
+    """
+    if method not in METHODS:
+        raise ConfigError("method", method, f"one of {METHODS}")
+    orders = [p.order for p in peaks]
+    fixed = [p.fixed_hz for p in peaks]
+    if method == "zpec":
+        inv = design_zpec(g, orders, gamma=gamma, notch=notch, cancel_tol=cancel_tol,
+                          fixed_hz=fixed)
+    else:
+        if speed_hz is None:
+            raise ConfigError("speed_hz", None, "a design speed [Hz] for ZMEC")
+        inv = design_zmec(g, speed_hz, orders, r=allpass_r, notch=notch,
+                          cancel_tol=cancel_tol, fixed_hz=fixed)
+    if inv.preview == 0:
+        # biproper G: delay F by one sample so that L (relative degree >= 1) absorbs it
+        z1 = control.ss(control.tf([1.0], [1.0, 0.0], inv.dt))
+        inv.f_causal = control.series(z1, inv.f_causal)
+        inv.preview = 1
+    pf = PeakFilter(tuple(peaks), inv.dt, tuple(lift_stages(inv.preview, lifting)))
+    return AxisResonator(axis, pf, inv, control.ss(g))
+
+
+def add_resonator_blocks(b: LoopBuilder, axes: Sequence[AxisResonator | None], name: str,
+                         u: str = "e") -> str:
+    """Add the plug-in's blocks (one chain per axis) reading ``u``; returns the output signal.
+
+    An axis given as ``None`` gets no plug-in (output 0).
+    """
+    outs = []
+    for i, ax in enumerate(axes):
+        wi = f"{name}_w{i}"
+        if ax is None:
+            b.gain(f"{name}.zero{i}", [[0.0]], u=f"{u}[{i}]", y=wi)
+            outs.append(wi)
+            continue
+        pf, inv = ax.peak_filter, ax.inversion
+        q = f"{name}_q{i}"
+        b.resonator(f"{name}.R{i}", f"{u}[{i}]", q, [p.order for p in pf.peaks],
+                    [p.rho for p in pf.peaks], [p.beta for p in pf.peaks], pf.stages,
+                    [p.fixed_hz for p in pf.peaks])
+        if inv.method == "zpec" and len(inv.unstable_zeros):
+            g = f"{name}_g{i}"
+            b.zpec_gain(f"{name}.gamma{i}", q, g, inv.design_orders, inv.unstable_zeros,
+                        inv.gamma_mode, inv.design_fixed_hz)
+            q = g
+        b.lti(f"{name}.F{i}", inv.f_causal, u=q, y=wi)
+        outs.append(wi)
+    n = len(outs)
+    b.gain(f"{name}.out", np.eye(n), u=outs, y=f"{name}_raw")
+    return f"{name}_raw"
+
+
+def split_axes(sys, n: int, what: str) -> list[control.StateSpace]:
+    """SISO pieces ``sys[i, i]`` of a decoupled (block-diagonal) MIMO system, minimal.
+
+    Raises
+    ------
+    ConfigError
+        If an output depends on another axis's input.
+    """
+    ss = control.ss(sys)
+    if ss.ninputs != n or ss.noutputs != n:
+        raise ConfigError(what, f"{ss.noutputs}x{ss.ninputs}", f"{n}x{n} (one SISO per axis)")
+    a, b, c, d = (np.asarray(m, float) for m in (ss.A, ss.B, ss.C, ss.D))
+    out: list[control.StateSpace | None] = [None] * n
+    for sts, ins, outs in block_components(a, b, c, d):
+        if len(outs) != 1 or list(ins) not in ([], [outs[0]]):
+            raise ConfigError(what, "coupled axes", "a decoupled (block-diagonal) system")
+        i = int(outs[0])
+        out[i] = control.ss(a[np.ix_(sts, sts)], b[np.ix_(sts, [i])], c[np.ix_([i], sts)],
+                            d[np.ix_([i], [i])], ss.dt)
+    for i in range(n):
+        if out[i] is None:
+            out[i] = control.ss([], [], [], [[0.0]], ss.dt)
+    return out  # type: ignore[return-value]
+
+
+_KEYS = {"orders", "rho", "beta", "peak", "method", "lifting", "gamma", "speed_hz",
+         "allpass_r", "notch", "axes", "design_plant", "cancel_tol", "checks"}
+
+
+def _str_choice(table: dict, key: str, default: str, allowed: Sequence[str], fld: str) -> str:
+    v = table.get(key, default)
+    if v not in allowed:
+        raise ScenarioError(f"{fld}.{key}", v, f"one of {list(allowed)}")
+    return v
+
+
+def resonator_plugin(b: LoopBuilder, table: dict, fld: str, ctx) -> str:
+    """``[[plugin]] type = "resonator"``: the Kang & Tsao (2016) plug-in on every axis.
+
+    Keys (all optional): ``orders`` (speed multiples, default ``[1]``), ``rho``, ``beta``
+    (number or one per peak) or ``[[plugin.peak]]`` tables (``order`` / ``freq_hz``, ``rho``,
+    ``beta``); ``method = "zpec" | "zmec"``; ``lifting = "eq18" | "upsampled" | "cascade"``;
+    ``gamma = "minimax" | "fundamental"``; ``speed_hz`` (ZMEC design speed, default the
+    profile's first speed); ``allpass_r``; ``notch = {freq_hz, q, axes}`` (a notch in series
+    with F, on the listed axes, default all); ``axes`` (axes that get a plug-in, default all);
+    ``design_plant`` (a plant preset name: design ``F`` on that model instead of the
+    simulated plant, e.g. the rigid ``"mbc500"`` while simulating ``"mbc500-flex"``);
+    ``checks`` (see :func:`amblab.plugins.checks.check_from_table`).
+
+    The design checks (Eq. 9 over the profile's speed range, sensitivity and ISO zone, robust
+    stability if an uncertainty bound is given) run here; a failure raises
+    :class:`amblab.errors.UnstableDesignError`. The report goes to
+    ``ctx.reports["resonator"]``.
+    """
+    from ..plants.presets import PLANT_PRESETS
+    from ..stabilizers.from_table import siso_axes
+    from .checks import check_from_table
+
+    extra = sorted(set(table) - _KEYS)
+    if extra:
+        raise ScenarioError(f"{fld}.{extra[0]}", table[extra[0]], f"one of {sorted(_KEYS)}")
+    try:
+        peaks = peaks_from_table(table, fld)
+    except ConfigError as exc:
+        raise ScenarioError(exc.field, exc.value, exc.allowed) from None
+    method = _str_choice(table, "method", "zpec", METHODS, fld)
+    lifting = _str_choice(table, "lifting", "eq18", LIFTINGS, fld)
+    gamma = _str_choice(table, "gamma", "minimax", ("minimax", "fundamental"), fld)
+    plant = ctx.plant
+    names = list(plant.outputs)
+    axes = table.get("axes", names)
+    if not isinstance(axes, list) or any(a not in names for a in axes):
+        raise ScenarioError(f"{fld}.axes", axes, f"a list of axes among {names}")
+    speeds = np.asarray(ctx.speed_hz, float)
+    spd = table.get("speed_hz", float(speeds[0]) if speeds.size else 0.0)
+    notch = table.get("notch")
+    notch_axes = names
+    if notch is not None:
+        if not isinstance(notch, dict):
+            raise ScenarioError(f"{fld}.notch", notch, "a table {freq_hz = ..., q = ...}")
+        notch = dict(notch)
+        notch_axes = notch.pop("axes", names)
+        if set(notch) - {"freq_hz", "q"}:
+            raise ScenarioError(f"{fld}.notch", table["notch"], "keys freq_hz, q, axes")
+    design_plant = plant
+    if "design_plant" in table:
+        dp = table["design_plant"]
+        if dp not in PLANT_PRESETS:
+            raise ScenarioError(f"{fld}.design_plant", dp, f"one of {sorted(PLANT_PRESETS)}")
+        design_plant = PLANT_PRESETS[dp]({"preset": dp})
+    p_design = siso_axes(design_plant)
+    p_true = siso_axes(plant)
+    c1 = split_axes(ctx.controller, len(names), "stabilizer")
+    designs: list[AxisResonator | None] = []
+    for i, ax in enumerate(names):
+        if ax not in axes:
+            designs.append(None)
+            continue
+        g = closed_loop_plant(p_design[i], c1[i])
+        try:
+            designs.append(design_axis_resonator(
+                g, peaks, method=method, lifting=lifting, gamma=gamma, speed_hz=spd,
+                allpass_r=float(table.get("allpass_r", 0.9)),
+                notch=notch if ax in notch_axes else None,
+                cancel_tol=float(table.get("cancel_tol", 1e-9)), axis=ax))
+        except ConfigError as exc:
+            raise ScenarioError(f"{fld}.{exc.field}", exc.value, exc.allowed) from None
+    report = {"axes": {d.axis: d.report() for d in designs if d is not None}}
+    report["checks"] = check_from_table(table.get("checks", {}), f"{fld}.checks", designs,
+                                        p_true, c1, speeds, names)
+    name = f"plugin{ctx.index}"
+    out = add_resonator_blocks(b, designs, name, u=ctx.error)
+    ctx.reports["resonator"] = report
+    return out
