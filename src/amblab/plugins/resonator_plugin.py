@@ -137,10 +137,11 @@ def design_axis_resonator(g, peaks: Sequence[Peak], *, method: str = "zpec",
 
 
 def add_resonator_blocks(b: LoopBuilder, axes: Sequence[AxisResonator | None], name: str,
-                         u: str = "e") -> str:
+                         u: str = "e", t_on_s: float = 0.0) -> str:
     """Add the plug-in's blocks (one chain per axis) reading ``u``; returns the output signal.
 
-    An axis given as ``None`` gets no plug-in (output 0).
+    An axis given as ``None`` gets no plug-in (output 0). The internal models are held at
+    zero before ``t_on_s`` [s] (they start from rest at switch-on).
     """
     outs = []
     for i, ax in enumerate(axes):
@@ -153,7 +154,7 @@ def add_resonator_blocks(b: LoopBuilder, axes: Sequence[AxisResonator | None], n
         q = f"{name}_q{i}"
         b.resonator(f"{name}.R{i}", f"{u}[{i}]", q, [p.order for p in pf.peaks],
                     [p.rho for p in pf.peaks], [p.beta for p in pf.peaks], pf.stages,
-                    [p.fixed_hz for p in pf.peaks])
+                    [p.fixed_hz for p in pf.peaks], t_on_s)
         if inv.method == "zpec" and len(inv.unstable_zeros):
             g = f"{name}_g{i}"
             b.zpec_gain(f"{name}.gamma{i}", q, g, inv.design_orders, inv.unstable_zeros,
@@ -227,6 +228,9 @@ def resonator_plugin(b: LoopBuilder, table: dict, fld: str, ctx) -> str:
     extra = sorted(set(table) - _KEYS)
     if extra:
         raise ScenarioError(f"{fld}.{extra[0]}", table[extra[0]], f"one of {sorted(_KEYS)}")
+    if getattr(ctx, "inject", "error") != "error":
+        raise ScenarioError(f"{fld}.inject", ctx.inject,
+                            '"error" (the resonator inverts G = P C1/(1 + P C1), Fig. 5)')
     try:
         peaks = peaks_from_table(table, fld)
     except ConfigError as exc:
@@ -277,6 +281,7 @@ def resonator_plugin(b: LoopBuilder, table: dict, fld: str, ctx) -> str:
     report["checks"] = check_from_table(table.get("checks", {}), f"{fld}.checks", designs,
                                         p_true, c1, speeds, names)
     name = f"plugin{ctx.index}"
-    out = add_resonator_blocks(b, designs, name, u=ctx.error)
+    out = add_resonator_blocks(b, designs, name, u=ctx.error,
+                               t_on_s=float(getattr(ctx, "on_s", 0.0)))
     ctx.reports["resonator"] = report
     return out
