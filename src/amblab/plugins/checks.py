@@ -285,10 +285,12 @@ def check_from_table(table: dict, fld: str, designs, plants_c, c1s, speeds_profi
                      names) -> dict:
     """Checks configured by a plug-in's ``checks`` table, over the profile's speed range.
 
-    Keys: ``eq9`` (bool, default true), ``spectral_radius`` (bool, default true),
+    Keys: ``eq9`` (bool, default true), ``spectral_radius`` (bool, default false: the runner
+    certifies the whole loop as implemented, every plug-in included, at frozen speeds over the
+    range before any run; true adds the per-axis certification here),
     ``uncertainty`` (a number, or ``{num = [...], den = [...]}`` in s [rad/s]: a
     continuous multiplicative bound ``|Delta(j w)|``), ``max_zone`` ("A".."D"),
-    ``n_speeds`` (frozen speeds over the range, default 9).
+    ``n_speeds`` (frozen speeds over the range, default 5, the runner's certification grid).
     """
     if not isinstance(table, dict):
         raise ScenarioError(fld, table, "a table")
@@ -297,7 +299,7 @@ def check_from_table(table: dict, fld: str, designs, plants_c, c1s, speeds_profi
         raise ScenarioError(f"{fld}.{extra[0]}", table[extra[0]], f"one of {sorted(_CHECK_KEYS)}")
     sp = np.asarray(speeds_profile, float)
     lo, hi = (float(sp.min()), float(sp.max())) if sp.size else (0.0, 0.0)
-    n = int(table.get("n_speeds", 9))
+    n = int(table.get("n_speeds", 5))
     speeds = np.linspace(lo, hi, n) if hi > lo else np.array([lo])
     unc = table.get("uncertainty")
     if isinstance(unc, dict):
@@ -308,7 +310,7 @@ def check_from_table(table: dict, fld: str, designs, plants_c, c1s, speeds_profi
                                 "a number or {num = [...], den = [...]} in s") from None
     try:
         return check_design(designs, plants_c, c1s, speeds, eq9=bool(table.get("eq9", True)),
-                            spectral=bool(table.get("spectral_radius", True)),
+                            spectral=bool(table.get("spectral_radius", False)),
                             uncertainty=unc, max_zone=table.get("max_zone"))
     except ConfigError as exc:
         raise ScenarioError(f"{fld}.{exc.field}", exc.value, exc.allowed) from None

@@ -298,6 +298,30 @@ class InversionDesign:
     design_speed_hz: float = 0.0
     notch: np.ndarray | None = None
     design_fixed_hz: list = field(default_factory=list)
+    zpk: tuple | None = None
+
+    def causal_response(self, f_hz) -> np.ndarray:
+        """``F_causal(e^{j 2 pi f dt})`` from its factors (zeros/poles/gain, all-pass, notch)."""
+        f = np.atleast_1d(np.asarray(f_hz, float))
+        if self.zpk is None:
+            from .checks import fast_freqresp
+
+            return fast_freqresp(self.f_causal, f)
+        z = np.exp(2j * np.pi * f * self.dt)
+        zeros, poles, k = self.zpk
+        out = k * np.ones_like(z)
+        for r in zeros:
+            out = out * (z - r)
+        for r in poles:
+            out = out / (z - r)
+        zi = 1 / z
+        secs = [allpass_eq13(c, r) for c, r in self.allpass]
+        if self.notch is not None:
+            secs.append(self.notch)
+        for sc in secs:
+            out = out * (sc[0] + sc[1] * zi + sc[2] * zi * zi) / \
+                (sc[3] + sc[4] * zi + sc[5] * zi * zi)
+        return out
 
     def gamma(self, speed_hz: float) -> float:
         """``gamma`` at a speed [Hz] over the design peaks (1 for ZMEC)."""
@@ -311,9 +335,7 @@ class InversionDesign:
         """Non-causal ``F(e^{j 2 pi f dt})`` including the preview and ``1/gamma``."""
         f = np.atleast_1d(np.asarray(f_hz, float))
         z = np.exp(2j * np.pi * f * self.dt)
-        from .checks import fast_freqresp
-
-        return fast_freqresp(self.f_causal, f) * z ** self.preview / self.gamma(speed_hz)
+        return self.causal_response(f) * z ** self.preview / self.gamma(speed_hz)
 
     def report(self) -> dict:
         """JSON-able summary."""
@@ -412,7 +434,8 @@ def design_zpec(g, orders: Sequence[float] = (1.0,), *, gamma: str = "minimax",
     f = _with_notch(from_zpk(zeros, poles, gain, dt), sec, dt)
     return InversionDesign("zpec", f, d + nu, d, bm, bp, p, k, dt, gamma, [],
                            [float(o) for o in orders], 0.0, sec,
-                           [0.0] * len(orders) if fixed_hz is None else list(fixed_hz))
+                           [0.0] * len(orders) if fixed_hz is None else list(fixed_hz),
+                           (zeros, poles, gain))
 
 
 def design_zmec(g, speed_hz: float, orders: Sequence[float] = (1.0,), *, r: float = 0.9,
@@ -491,4 +514,5 @@ def design_zmec(g, speed_hz: float, orders: Sequence[float] = (1.0,), *, r: floa
         f = control.series(f, control.ss(control.tf(s[:3], s[3:], dt)))
     f = _with_notch(f, sec, dt)
     return InversionDesign("zmec", f, d, d, bm, bp, p, k, dt, "none", sections,
-                           [float(o) for o in orders], float(speed_hz), sec, list(fx))
+                           [float(o) for o in orders], float(speed_hz), sec, list(fx),
+                           (p, poles, gain))

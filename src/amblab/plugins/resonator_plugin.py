@@ -132,6 +132,9 @@ def design_axis_resonator(g, peaks: Sequence[Peak], *, method: str = "zpec",
         z1 = control.ss(control.tf([1.0], [1.0, 0.0], inv.dt))
         inv.f_causal = control.series(z1, inv.f_causal)
         inv.preview = 1
+        if inv.zpk is not None:
+            zz, pp, kk = inv.zpk
+            inv.zpk = (zz, np.concatenate([pp, [0.0]]), kk)
     pf = PeakFilter(tuple(peaks), inv.dt, tuple(lift_stages(inv.preview, lifting)))
     return AxisResonator(axis, pf, inv, control.ss(g))
 
