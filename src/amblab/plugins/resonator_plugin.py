@@ -150,23 +150,23 @@ def add_resonator_blocks(b: LoopBuilder, axes: Sequence[AxisResonator | None], n
     for i, ax in enumerate(axes):
         wi = f"{name}_w{i}"
         if ax is None:
-            b.gain(f"{name}.zero{i}", [[0.0]], u=f"{u}[{i}]", y=wi)
+            b.gain(f"{name}_zero{i}", [[0.0]], u=f"{u}[{i}]", y=wi)
             outs.append(wi)
             continue
         pf, inv = ax.peak_filter, ax.inversion
         q = f"{name}_q{i}"
-        b.resonator(f"{name}.R{i}", f"{u}[{i}]", q, [p.order for p in pf.peaks],
+        b.resonator(f"{name}_R{i}", f"{u}[{i}]", q, [p.order for p in pf.peaks],
                     [p.rho for p in pf.peaks], [p.beta for p in pf.peaks], pf.stages,
                     [p.fixed_hz for p in pf.peaks], t_on_s)
         if inv.method == "zpec" and len(inv.unstable_zeros):
             g = f"{name}_g{i}"
-            b.zpec_gain(f"{name}.gamma{i}", q, g, inv.design_orders, inv.unstable_zeros,
+            b.zpec_gain(f"{name}_gamma{i}", q, g, inv.design_orders, inv.unstable_zeros,
                         inv.gamma_mode, inv.design_fixed_hz)
             q = g
-        b.lti(f"{name}.F{i}", inv.f_causal, u=q, y=wi)
+        b.lti(f"{name}_F{i}", inv.f_causal, u=q, y=wi)
         outs.append(wi)
     n = len(outs)
-    b.gain(f"{name}.out", np.eye(n), u=outs, y=f"{name}_raw")
+    b.gain(f"{name}_out", np.eye(n), u=outs, y=f"{name}_raw")
     return f"{name}_raw"
 
 

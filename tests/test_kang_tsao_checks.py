@@ -1,0 +1,106 @@
+"""Design checks of the resonator plug-in (Eq. 9, spectral radius, Eq. 19, Eq. 20-21)."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+
+from amblab.errors import UnstableDesignError
+from amblab.plants import mbc500_axis
+from amblab.plugins.checks import (
+    certify_axis,
+    check_design,
+    eq9_check,
+    robust_check,
+    sensitivity_check,
+)
+from amblab.plugins.inversion import closed_loop_plant
+from amblab.plugins.resonator import Peak
+from amblab.plugins.resonator_plugin import add_resonator_blocks, design_axis_resonator
+from amblab.sim import LoopBuilder
+from amblab.sim.lti import assemble_lti
+from amblab.stabilizers.lqgi import MBC500_LQGI_WEIGHTS, design_lqgi
+
+DT = 1e-4
+THREE = [Peak(1.0, 0.995), Peak(2.0, 0.995), Peak(3.0, 0.995)]
+SPEEDS = [100.0, 125.0, 150.0, 175.0, 200.0]
+
+
+@pytest.fixture(scope="module")
+def yt():
+    p = mbc500_axis("YT")
+    c1 = design_lqgi(p, DT, **MBC500_LQGI_WEIGHTS).controller
+    return p, c1, closed_loop_plant(p, c1)
+
+
+def test_literal_lifting_is_unstable_and_eq18_is_stable(yt):
+    p, c1, g = yt
+    literal = design_axis_resonator(g, THREE, lifting="upsampled", axis="YT")
+    assert literal.peak_filter.stages == (2,)
+    res = certify_axis(literal, p, c1, SPEEDS)
+    assert res.value > 1.0 and res.speed_hz == 100.0
+    with pytest.raises(UnstableDesignError, match=r"spectral radius.*YT.*speed 100 Hz"):
+        check_design([literal], [p], [c1], SPEEDS, eq9=False)
+    with pytest.raises(UnstableDesignError, match=r"eq9.*YT.*frequency"):
+        check_design([literal], [p], [c1], SPEEDS)   # Eq. 9 flags it first, near Nyquist
+    for lifting in ("eq18", "cascade"):
+        ok = design_axis_resonator(g, THREE, lifting=lifting, axis="YT")
+        rep = check_design([ok], [p], [c1], SPEEDS, uncertainty=0.3, max_zone="A")
+        assert rep["YT"]["spectral radius of the loop as implemented"]["value"] < 1
+
+
+def test_gamma_at_the_fundamental_breaks_eq9_at_the_third_harmonic(yt):
+    p, c1, g = yt
+    fund = design_axis_resonator(g, THREE, gamma="fundamental", axis="YT")
+    r = eq9_check(fund, p, c1, [200.0])
+    assert r.value > 1 and abs(r.f_hz - 600.0) < 5.0
+    minimax = design_axis_resonator(g, THREE, gamma="minimax", axis="YT")
+    assert eq9_check(minimax, p, c1, SPEEDS).value < 1
+
+
+def _one_axis_loop(ax, p, c1):
+    b = LoopBuilder(DT)
+    b.signal("d", 1)
+    b.plant("P", p, u="u", y="y")
+    b.sum("ym", [("y", 1.0), ("d", 1.0)])
+    b.sum("e", [("ym", -1.0)])
+    w = add_resonator_blocks(b, [ax], "r", u="e")
+    b.sum("e_c", [("e", 1.0), (w, 1.0)])
+    b.lti("C1", c1, u="e_c", y="u")
+    return b.build()
+
+
+def test_sensitivity_and_robust_formulas_match_the_assembled_loop(yt):
+    # Eq. 19 and Eq. 20 against the loop as implemented, assembled by python-control:
+    # d (sensor) -> e is -S, d -> y is -T
+    p, c1, g = yt
+    ax = design_axis_resonator(g, THREE, axis="YT")
+    prog = _one_axis_loop(ax, p, c1)
+    sys = assemble_lti(prog, 149.4, outputs=["e", "y"])
+    f = np.array([37.0, 90.0, 160.0, 333.0, 1500.0])
+    z = np.exp(2j * np.pi * f * DT)
+    h = np.array([control.evalfr(sys, zi)[:, 0] for zi in z])
+    from amblab.plugins.checks import _loop_parts
+    k, lv, fg = _loop_parts(ax, p, c1, f, 149.4)
+    s = (1 / (1 + k)) * (1 - lv) / (1 - lv * (1 - fg))
+    np.testing.assert_allclose(-h[:, 0], s, rtol=1e-6)
+    fv = ax.f(f, 149.4)
+    num = k * (1 - lv + fv * lv)
+    np.testing.assert_allclose(-h[:, 1], num / ((1 - lv) + num), rtol=1e-6)
+
+
+def test_sensitivity_zone_and_robust_stability_report(yt):
+    p, c1, g = yt
+    ax = design_axis_resonator(g, THREE, axis="YT")
+    sens = sensitivity_check(ax, p, c1, SPEEDS)
+    assert sens["zone"] == "A" and sens["peak_s"] < 3.0
+    assert sens["peak_s"] >= sens["peak_s_c1"] - 1e-9   # the waterbed: the plug-in adds a little
+    rob = robust_check(ax, p, c1, SPEEDS, 0.3)
+    assert rob.passed
+    big = control.tf([1.0, 0.0], [1.0, 2 * np.pi * 50.0])   # |Delta| -> 1 above 50 Hz
+    with pytest.raises(UnstableDesignError, match=r"robust.*YT.*by"):
+        check_design([ax], [p], [c1], SPEEDS, eq9=False, spectral=False,
+                     uncertainty=lambda f: 2.0 * np.abs(control.evalfr(big, 2j * np.pi * f))
+                     if np.isscalar(f) else np.array([2.0 * abs(control.evalfr(big, 2j * np.pi
+                                                                               * x)) for x in f]))
