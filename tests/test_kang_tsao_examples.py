@@ -1,0 +1,109 @@
+"""The Kang & Tsao (2016) examples: the paper's claims checked on the runs (Tables 2-3)."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+import amblab
+from amblab.errors import UnstableDesignError
+from amblab.scenario import example_text
+
+AXES = ["XT", "XR", "YT", "YR"]
+
+
+def _noise_free(text: str) -> str:
+    """The same scenario without sensor noise and without the "levitate only" run."""
+    text = re.sub(r'\[\[disturbance\]\]\ntype = "noise".*?where = "sensor"\n', "", text,
+                  flags=re.S)
+    return text[: text.index('[[variant]]\nname = "levitate only"')]
+
+
+@pytest.fixture(scope="module")
+def constant():
+    return amblab.run(example_text("kang-tsao-2016-constant"))
+
+
+@pytest.fixture(scope="module")
+def constant_clean():
+    return amblab.run(_noise_free(example_text("kang-tsao-2016-constant")))
+
+
+@pytest.fixture(scope="module")
+def varying():
+    return amblab.run(example_text("kang-tsao-2016-varying"))
+
+
+@pytest.fixture(scope="module")
+def varying_clean():
+    return amblab.run(_noise_free(example_text("kang-tsao-2016-varying")))
+
+
+def _db(res, window, run, order):
+    tab = res.tables["comparison"]["db"][window]["ym"][run]
+    return {ax: tab[ax][str(order)] if str(order) in tab[ax] else tab[ax][order] for ax in AXES}
+
+
+def test_targeted_harmonics_rejected_by_60_db_at_200_hz(constant_clean):
+    for run, orders in (("1-peak ZPEC", [1]), ("1-peak ZMEC", [1]), ("3-peak ZPEC", [1, 2, 3])):
+        for order in orders:
+            ref = _db(constant_clean, "steady", "LQGi only", order)
+            got = _db(constant_clean, "steady", run, order)
+            for ax in AXES:
+                assert ref[ax] - got[ax] >= 60.0, (run, order, ax, ref[ax] - got[ax])
+
+
+def test_one_peak_leaves_2x_and_3x_within_half_a_db(constant_clean):
+    for run in ("1-peak ZPEC", "1-peak ZMEC"):
+        for order in (2, 3):
+            ref = _db(constant_clean, "steady", "LQGi only", order)
+            got = _db(constant_clean, "steady", run, order)
+            for ax in AXES:
+                assert abs(ref[ax] - got[ax]) < 0.5, (run, order, ax, got[ax] - ref[ax])
+
+
+def test_one_peak_converges_within_0_1_s_on_all_axes(constant_clean):
+    # moving RMS over a revolution within 5 % of its final value (noise-free run: with the
+    # sensor noise the 5 % band of a one-revolution RMS is crossed by noise alone)
+    for run in ("1-peak ZPEC", "1-peak ZMEC"):
+        res = constant_clean if run == "1-peak ZPEC" else constant_clean.variants[run]
+        conv = res.tables["convergence_s"]["plugin0"]["ym"]
+        assert all(conv[ax] is not None and conv[ax] < 0.1 for ax in AXES), (run, conv)
+
+
+def test_three_peaks_reach_levitate_only_and_stay_in_zone_a(constant, varying):
+    rms = constant.tables["comparison"]["rms"]["steady"]["ym"]
+    for ax in AXES:
+        assert rms["3-peak ZPEC"][ax] < 1.10 * rms["levitate only"][ax]
+        assert rms["LQGi only"][ax] > 5 * rms["levitate only"][ax]
+    for window in ("hold 200 Hz", "hold 149.4 Hz"):
+        rms = varying.tables["comparison"]["rms"][window]["ym"]
+        for run in ("three-peak", "three-peak with notch"):
+            for ax in AXES:
+                assert rms[run][ax] < 1.10 * rms["levitate only"][ax], (window, run, ax)
+    for res in (constant.variants["3-peak ZPEC"], varying, varying.variants[
+            "three-peak with notch"]):
+        checks = res.meta["plugin_reports"][0]["resonator"]["checks"]
+        for ax in AXES:
+            assert checks[ax]["sensitivity"]["peak_s"] < 3.0
+            assert checks[ax]["sensitivity"]["zone"] == "A"
+
+
+def test_three_peaks_reject_60_db_at_the_149_4_hz_hold(varying_clean):
+    for order in (1, 2, 3):
+        ref = _db(varying_clean, "hold 149.4 Hz", "LQGi only", order)
+        for run in ("three-peak", "three-peak with notch"):
+            got = _db(varying_clean, "hold 149.4 Hz", run, order)
+            for ax in AXES:
+                assert ref[ax] - got[ax] >= 60.0, (run, order, ax, ref[ax] - got[ax])
+
+
+def test_literal_lifting_in_a_scenario_is_refused_before_simulation():
+    text = example_text("kang-tsao-2016-varying")
+    text = text.replace('lifting = "eq18"', 'lifting = "upsampled"')
+    text = text.replace("checks = { uncertainty = 0.3, max_zone = \"A\" }",
+                        "checks = { eq9 = false }", 1)
+    text = text[: text.index("[[variant]]")].replace('reference_run = "LQGi only"', "")
+    with pytest.raises(UnstableDesignError, match=r"spectral radius"):
+        amblab.run(text)
