@@ -17,7 +17,6 @@ from amblab.plugins.inversion import (
     design_zmec,
     design_zpec,
     discrete_zpk,
-    zpec_gamma,
 )
 from amblab.stabilizers.lqgi import MBC500_LQGI_WEIGHTS, design_lqgi
 

@@ -29,7 +29,7 @@ from ..analysis.iso import iso_zone
 from ..errors import ConfigError, ScenarioError, UnstableDesignError
 from ..sim import LoopBuilder
 from ..sim.certify import certify
-from ..systems import as_statespace, freqresp, is_discrete, zoh
+from ..systems import as_statespace, is_discrete, zoh
 from .resonator_plugin import AxisResonator, add_resonator_blocks
 
 __all__ = [
@@ -140,7 +140,7 @@ def _g_true(plant_c, c1) -> control.StateSpace:
 
 
 def eq9_check(ax: AxisResonator, plant_c, c1, speeds_hz: Sequence[float]) -> CheckResult:
-    """``max |L (1 - F G)|`` over the speeds and a frequency grid (Eq. 9); ``G`` from ``plant_c``."""
+    """``max |L (1 - F G)|`` over speeds and frequencies (Eq. 9), ``G`` from ``plant_c``."""
     g = _g_true(plant_c, c1)
     worst = (-1.0, math.nan, math.nan)
     for sp in speeds_hz:

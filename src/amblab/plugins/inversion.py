@@ -191,7 +191,8 @@ def allpass_eq13(omega_ap_rad: float, r: float) -> np.ndarray:
     --------
     >>> sec = allpass_eq13(0.1, 0.9)
     >>> z = np.exp(-1j * 0.3)
-    >>> round(abs((sec[0] + sec[1] * z + sec[2] * z * z) / (1 + sec[4] * z + sec[5] * z * z)), 12)
+    >>> h = (sec[0] + sec[1] * z + sec[2] * z * z) / (1 + sec[4] * z + sec[5] * z * z)
+    >>> round(float(abs(h)), 12)
     1.0
     """
     c = r * math.cos(omega_ap_rad)
