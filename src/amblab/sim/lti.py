@@ -73,7 +73,9 @@ def _block_sys(prog: Program, spec, speed_hz: float, t_s: float) -> control.Stat
         return control.ss([], [], [], d["K"], dt)
     if spec.kind == "gate":
         w = prog.width(spec.output)
-        on = d["t_on"] <= t_s < d["t_off"]
+        # the default t_s = inf means "after every switch-on": a gate never switched off
+        # (t_off = inf) is on then
+        on = d["t_on"] <= t_s and (t_s < d["t_off"] or math.isinf(d["t_off"]))
         return control.ss([], [], [], np.eye(w) * (1.0 if on else 0.0), dt)
     if spec.kind == "tvsos":
         secs = d["sections"]

@@ -1,0 +1,183 @@
+"""Benchmark: the 4-axis three-peak varying-speed resonator loop (``kang-tsao-2016-varying``).
+
+Wall time per simulated second, measured in this one run (best of repeats), of
+
+* amblab's compiled engine on the whole loop (MBC500 with bending mode, LQGi, four resonator
+  chains: time-varying Eq. 5 notches at 1x/2x/3x of the measured speed, ZPEC gamma
+  rescheduled every sample, F_c, over the 200 -> 100 -> 149.4 Hz profile);
+* python-control's per-sample path on the same loop: one ``NonlinearIOSystem`` per block
+  (the time-varying resonator and gamma blocks as Python update/output functions reading the
+  speed at the tick), interconnected by signal name and stepped by ``input_output_response``
+  (a shorter span, scaled per simulated second);
+
+and the ratio, plus the largest difference between the two over the common span. Target:
+at most 10 ms of wall per simulated second for amblab (a hand-written C loop of the same
+computation takes about 3.5 ms). Run: ``python benchmarks/kang_tsao.py [--seconds 4]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import control
+import numpy as np
+
+from amblab.runner import build_loop
+from amblab.scenario import example_text, load_scenario
+from amblab.sim import simulate
+from amblab.sim.lti import _block_sys, _names
+
+
+def _best(fn, repeats: int) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _resonator_step(d: dict, x: np.ndarray, e: float, spd: float, dt: float):
+    """One tick of the resonator block (Kang & Tsao Eq. 5, 7, 16, 18), plain Python."""
+    x = x.copy()
+    st = d["stages"]
+    m = sum(st)
+    s = e + x[0]
+    pos = m
+    for n in st:
+        acc = 0.0
+        for o, fx, rho, beta in zip(d["orders"], d["fixed_hz"], d["rho"], d["beta"],
+                                    strict=True):
+            c = math.cos(2 * math.pi * (o * spd + fx) * dt * n)
+            y = s + x[pos]
+            n1 = -2 * beta * c * s + 2 * rho * c * y + x[pos + n]
+            n2 = beta * beta * s - rho * rho * y
+            x[pos:pos + n - 1] = x[pos + 1:pos + n].copy()
+            x[pos + n:pos + 2 * n - 1] = x[pos + n + 1:pos + 2 * n].copy()
+            x[pos + n - 1] = n1
+            x[pos + 2 * n - 1] = n2
+            acc += n1
+            s = y
+            pos += 2 * n
+        s = -acc
+    x[:m - 1] = x[1:m].copy()
+    x[m - 1] = s
+    return s, x
+
+
+def _per_block_system(prog, speed: np.ndarray, dt: float, rec: list[str]):
+    blocks = []
+    for spec in prog.specs:
+        ins = [nm for r in spec.inputs for nm in _names(prog, r)]
+        outs = _names(prog, spec.output)
+        name = spec.name.replace(":", "_")
+        if spec.kind == "resonator":
+            d = spec.data
+            ns = sum(d["stages"]) + sum(2 * len(d["orders"]) * n for n in d["stages"])
+
+            def upd(t, x, v, _p, d=d):
+                k = min(int(round(t / dt)), len(speed) - 1)
+                if t < d["t_on"] - 1e-9 * dt:
+                    return np.zeros_like(x)
+                return _resonator_step(d, x, float(v[0]), float(speed[k]), dt)[1]
+
+            def out(t, x, v, _p, d=d):
+                k = min(int(round(t / dt)), len(speed) - 1)
+                if t < d["t_on"] - 1e-9 * dt:
+                    return np.zeros(1)
+                return np.array([_resonator_step(d, x, float(v[0]), float(speed[k]), dt)[0]])
+
+            blk = control.NonlinearIOSystem(upd, out, inputs=ins, outputs=outs, states=ns,
+                                            dt=dt, name=name)
+        elif spec.kind == "zpec_gain":
+            d = spec.data
+
+            def gout(t, _x, v, _p, d=d):
+                k = min(int(round(t / dt)), len(speed) - 1)
+                g = [float(np.prod(np.abs(np.exp(2j * np.pi * (o * speed[k] + fx) * dt)
+                                          - d["zeros"]) ** 2))
+                     for o, fx in zip(d["orders"], d["fixed_hz"], strict=True)]
+                gam = g[0] if d["mode"] == "fundamental" else 0.5 * (min(g) + max(g))
+                return np.asarray(v) / gam
+
+            blk = control.NonlinearIOSystem(None, gout, inputs=ins, outputs=outs, dt=dt,
+                                            name=name)
+        else:
+            bs = _block_sys(prog, spec, float(speed[0]), 1e9)   # gates on
+            a, b, c, dd = (np.asarray(m_) for m_ in (bs.A, bs.B, bs.C, bs.D))
+            if a.size:
+                blk = control.NonlinearIOSystem(
+                    lambda _t, x, v, _p, a=a, b=b: a @ x + b @ v,
+                    lambda _t, x, v, _p, c=c, dd=dd: c @ x + dd @ v,
+                    inputs=ins, outputs=outs, states=a.shape[0], dt=dt, name=name)
+            else:
+                blk = control.NonlinearIOSystem(None, lambda _t, x, v, _p, dd=dd: dd @ v,
+                                                inputs=ins, outputs=outs, dt=dt, name=name)
+        blocks.append(blk)
+    exo_names = [nm for e in prog.exogenous for nm in _names(prog, e)]
+    out_names = [nm for o in rec for nm in _names(prog, o)]
+    return control.interconnect(blocks, inputs=exo_names, outputs=out_names,
+                                check_unused=False)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=4.0, help="simulated time [s] (amblab)")
+    ap.add_argument("--repeats", type=int, default=5, help="repeats (best is reported)")
+    ap.add_argument("--slow-seconds", type=float, default=0.02,
+                    help="simulated time [s] for python-control's per-sample path")
+    args = ap.parse_args()
+
+    text = example_text("kang-tsao-2016-varying")
+    text = text[: text.index("[[variant]]")].replace('reference_run = "LQGi only"', "")
+    scn = load_scenario(text)
+    loop = build_loop(scn)
+    prog, dt = loop.program, scn.dt_s
+    n = min(scn.n_steps, int(round(args.seconds / dt)))
+    seconds = n * dt
+    rec = ["y", "u"]
+    exo = {k: v[:n] for k, v in loop.exo.items()}
+
+    def run_amblab():
+        return simulate(prog, n, exo=exo, speed_hz=loop.speed_hz[:n],
+                        theta_rad=loop.theta_rad[:n], record=rec)
+
+    out = run_amblab()  # compile / load from cache
+    t_amb = _best(run_amblab, args.repeats)
+
+    ns = int(round(args.slow_seconds / dt))
+    # the short span runs a fast speed ramp (200 -> 150 Hz) so that the time-varying
+    # coefficients of both paths change every tick; amblab is rerun on the same span
+    ramp = np.linspace(200.0, 150.0, ns)
+    icsys = _per_block_system(prog, ramp, dt, rec)
+    u = np.hstack([loop.exo[k] for k in prog.exogenous]).T[:, :ns]
+    t = np.arange(ns) * dt
+
+    def run_pc():
+        return control.input_output_response(icsys, T=t, U=u)
+
+    resp = run_pc()
+    t_pc = _best(run_pc, 1)
+    short = simulate(prog, ns, exo={k: v[:ns] for k, v in loop.exo.items()}, speed_hz=ramp,
+                     theta_rad=loop.theta_rad[:ns], record=rec)
+    ref = np.vstack([short["y"].T, short["u"].T])
+    agree = float(np.max(np.abs(resp.outputs - ref)) / np.max(np.abs(ref)))
+
+    states = prog.arrays["state0"].size
+    print(f"kang-tsao-2016-varying, three-peak: 4 axes, dt = {dt} s, {states} states, "
+          f"speed {loop.speed_hz[0]:g} -> {loop.speed_hz[n - 1]:g} Hz; best of repeats")
+    print(f"{'method':50s} {'sim s':>7s} {'wall s':>9s} {'ms/sim s':>10s} {'x amblab':>10s}")
+    per = t_amb / seconds
+    for name, sec, wall in (("amblab engine (numba kernel)", seconds, t_amb),
+                            ("python-control NonlinearIOSystem per block", ns * dt, t_pc)):
+        print(f"{name:50s} {sec:7.3f} {wall:9.4f} {1e3 * wall / sec:10.3f} "
+              f"{wall / sec / per:10.1f}")
+    print(f"amblab vs python-control per-sample path over {ns} ticks: max relative "
+          f"difference {agree:.2e}; target <= 10 ms per simulated second: "
+          f"{'met' if 1e3 * per <= 10 else 'NOT met'} ({1e3 * per:.2f} ms)")
+
+
+if __name__ == "__main__":
+    main()
