@@ -107,3 +107,17 @@ def test_literal_lifting_in_a_scenario_is_refused_before_simulation():
     text = text[: text.index("[[variant]]")].replace('reference_run = "LQGi only"', "")
     with pytest.raises(UnstableDesignError, match=r"spectral radius"):
         amblab.run(text)
+
+
+def test_notch_removes_the_bending_mode_excitation(varying):
+    # Fig. 15 / Table 3: the three-peak ZPEC without the notch excites the synthesized
+    # 2.4 kHz mode of XT and YT (true displacement y, band 2.2-2.6 kHz); the notch in series
+    # with F brings it back to the LQGi-only level
+    def band(res):
+        return res.tables["bending_band_rms"]["hold 149.4 Hz"]["y"]
+
+    lqgi = band(varying.variants["LQGi only"])
+    plain, notch = band(varying), band(varying.variants["three-peak with notch"])
+    for ax in ("XT", "YT"):
+        assert plain[ax] > 1.5 * lqgi[ax], (ax, plain[ax], lqgi[ax])
+        assert notch[ax] < 1.15 * lqgi[ax], (ax, notch[ax], lqgi[ax])

@@ -301,6 +301,24 @@ class InversionDesign:
     design_fixed_hz: list = field(default_factory=list)
     zpk: tuple | None = None
 
+    def sos(self) -> np.ndarray:
+        """``F_causal`` as second-order sections ``[b0, b1, b2, 1, a1, a2]`` (z^-1).
+
+        Zeros/poles/gain paired by ``scipy.signal.zpk2sos``, then the all-pass and notch
+        sections: the cheap, well-conditioned realization the engine runs.
+        """
+        import scipy.signal as ss
+
+        if self.zpk is None:
+            raise ConfigError("inversion.zpk", None, "a design with its factors")
+        zeros, poles, k = self.zpk
+        rows = [ss.zpk2sos(zeros, poles, k)]
+        rows += [allpass_eq13(c, r)[None, :] for c, r in self.allpass]
+        if self.notch is not None:
+            rows.append(self.notch[None, :])
+        out = np.vstack(rows)
+        return out / out[:, 3:4]
+
     def causal_response(self, f_hz) -> np.ndarray:
         """``F_causal(e^{j 2 pi f dt})`` from its factors (zeros/poles/gain, all-pass, notch)."""
         f = np.atleast_1d(np.asarray(f_hz, float))

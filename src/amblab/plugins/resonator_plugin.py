@@ -163,7 +163,8 @@ def add_resonator_blocks(b: LoopBuilder, axes: Sequence[AxisResonator | None], n
             b.zpec_gain(f"{name}_gamma{i}", q, g, inv.design_orders, inv.unstable_zeros,
                         inv.gamma_mode, inv.design_fixed_hz)
             q = g
-        b.lti(f"{name}_F{i}", inv.f_causal, u=q, y=wi)
+        # F_c as fixed second-order sections (a dense balanced realization costs ~4x more)
+        b.tv_sos(f"{name}_F{i}", q, wi, [{"kind": "fixed", "sos": row} for row in inv.sos()])
         outs.append(wi)
     n = len(outs)
     b.gain(f"{name}_out", np.eye(n), u=outs, y=f"{name}_raw")
