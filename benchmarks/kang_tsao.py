@@ -144,8 +144,19 @@ def main() -> None:
         return simulate(prog, n, exo=exo, speed_hz=loop.speed_hz[:n],
                         theta_rad=loop.theta_rad[:n], record=rec)
 
-    out = run_amblab()  # compile / load from cache
+    run_amblab()  # compile / load from cache
     t_amb = _best(run_amblab, args.repeats)
+
+    # the same loop without the plug-in (plant, LQGi, disturbances): the engine's base cost
+    bare_text = text[: text.index("[[plugin]]")] + text[text.index("[analysis]"):]
+    bare = build_loop(load_scenario(bare_text))
+
+    def run_bare():
+        return simulate(bare.program, n, exo={k: v[:n] for k, v in bare.exo.items()},
+                        speed_hz=bare.speed_hz[:n], theta_rad=bare.theta_rad[:n], record=rec)
+
+    run_bare()
+    t_bare = _best(run_bare, args.repeats)
 
     ns = int(round(args.slow_seconds / dt))
     # the short span runs a fast speed ramp (200 -> 150 Hz) so that the time-varying
@@ -171,6 +182,7 @@ def main() -> None:
     print(f"{'method':50s} {'sim s':>7s} {'wall s':>9s} {'ms/sim s':>10s} {'x amblab':>10s}")
     per = t_amb / seconds
     for name, sec, wall in (("amblab engine (numba kernel)", seconds, t_amb),
+                            ("amblab, same loop without the plug-in", seconds, t_bare),
                             ("python-control NonlinearIOSystem per block", ns * dt, t_pc)):
         print(f"{name:50s} {sec:7.3f} {wall:9.4f} {1e3 * wall / sec:10.3f} "
               f"{wall / sec / per:10.1f}")

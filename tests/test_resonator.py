@@ -54,23 +54,30 @@ def test_lifted_peak_filters_and_aliases():
         Peak(1.0, 0.99, 0.98)
 
 
-def _prog(stages):
+INTEGER = (Peak(1.0, 0.99, 1.0), Peak(2.0, 0.995, 1.0), Peak(3.0, 0.99, 0.999))
+
+
+def _prog(stages, peaks=PEAKS):
     b = LoopBuilder(DT)
     b.signal("e", 1)
-    b.resonator("R", "e", "q", [p.order for p in PEAKS], [p.rho for p in PEAKS],
-                [p.beta for p in PEAKS], stages)
+    b.resonator("R", "e", "q", [p.order for p in peaks], [p.rho for p in peaks],
+                [p.beta for p in peaks], stages)
     return b.build()
 
 
-@pytest.mark.parametrize("stages", [[1], [1, 1], [2], [1, 2], [3]])
-def test_engine_block_equals_python_control_and_internal_model(stages):
-    prog = _prog(stages)
+@pytest.mark.parametrize("stages,peaks", [([1], PEAKS), ([1, 1], PEAKS), ([2], PEAKS),
+                                          ([1, 2], PEAKS), ([3], PEAKS), ([1], INTEGER),
+                                          ([1, 2], INTEGER)])
+def test_engine_block_equals_python_control_and_internal_model(stages, peaks):
+    # PEAKS has a non-integer order (one cos per peak); INTEGER uses the kernel's Chebyshev
+    # recurrence for cos(k w)
+    prog = _prog(stages, peaks)
     e = np.random.default_rng(1).standard_normal((2000, 1))
     out = simulate(prog, 2000, exo={"e": e}, speed_hz=173.0)
     ref = lti_response(prog, {"e": e}, 173.0)
     np.testing.assert_allclose(out["q"], ref["q"], atol=1e-9 * np.abs(ref["q"]).max())
     # at a frozen speed the block is z^m D with D = L / (1 - L) (Eq. 8), m = sum(stages)
-    pf = PeakFilter(PEAKS, DT, tuple(stages))
+    pf = PeakFilter(peaks, DT, tuple(stages))
     sys = assemble_lti(prog, 173.0, outputs=["q"])
     f = np.array([31.0, 250.0, 1234.0, 4000.0])
     h = np.array([complex(control.evalfr(sys, np.exp(2j * np.pi * fi * DT))) for fi in f])

@@ -11,9 +11,9 @@ control after C1). ``table`` holds the plug-in's own keys (the runner strips
 
 from collections.abc import Callable
 
+from . import resonator_tables  # noqa: F401  (registers the table bending_band_rms)
 from .context import COMMON_PLUGIN_KEYS, INJECT_POINTS, PluginContext
 from .lti import lti_plugin
-from . import resonator_tables  # noqa: F401  (registers the table bending_band_rms)
 from .resonator_plugin import resonator_plugin
 
 __all__ = ["PLUGINS", "PluginContext", "COMMON_PLUGIN_KEYS", "INJECT_POINTS", "lti_plugin",

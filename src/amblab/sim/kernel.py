@@ -223,9 +223,23 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                 for st in range(nst):
                     nl = ipar[q0 + 3 + st]
                     if nl != last_nl:
-                        for pk in range(npk):
-                            fk = par[p0 + 4 * pk] * spd + par[p0 + 4 * pk + 1]
-                            scratch[pk] = math.cos(TWO_PI * fk * dt * nl)
+                        kmax = ipar[q0 + 3 + nst]
+                        if kmax > 0:
+                            # integer orders: cos(k w) by the Chebyshev recurrence, one cos
+                            c1 = math.cos(TWO_PI * spd * dt * nl)
+                            tkm1 = 1.0
+                            tk = c1
+                            for kk in range(1, kmax + 1):
+                                for pk in range(npk):
+                                    if par[p0 + 4 * pk] == kk:
+                                        scratch[pk] = tk
+                                tkp1 = 2.0 * c1 * tk - tkm1
+                                tkm1 = tk
+                                tk = tkp1
+                        else:
+                            for pk in range(npk):
+                                fk = par[p0 + 4 * pk] * spd + par[p0 + 4 * pk + 1]
+                                scratch[pk] = math.cos(TWO_PI * fk * dt * nl)
                         last_nl = nl
                     acc_out = 0.0
                     for pk in range(npk):
@@ -258,9 +272,20 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                 gmin = 1e300
                 gmax = -1e300
                 g0 = 1.0
+                kmax = ipar[q0 + 3]
+                c1 = math.cos(TWO_PI * spd * dt) if kmax > 0 else 0.0
                 for pk in range(npk):
                     w = TWO_PI * (par[p0 + pk] * spd + par[p0 + npk + pk]) * dt
-                    cw = math.cos(w)
+                    if kmax > 0:
+                        # integer orders, real zeros: cos(k w) by the Chebyshev recurrence
+                        tkm1 = 1.0
+                        cw = c1
+                        for _kk in range(1, int(par[p0 + pk])):
+                            tkp1 = 2.0 * c1 * cw - tkm1
+                            tkm1 = cw
+                            cw = tkp1
+                    else:
+                        cw = math.cos(w)
                     sw = 0.0
                     g = 1.0
                     for j in range(nu):

@@ -653,8 +653,14 @@ def _lower(s: BlockSpec, in_idx: np.ndarray, out_idx: np.ndarray, dt: float):
                         (d["orders"][k], d["fixed_hz"][k], d["rho"][k], d["beta"][k])]
                        + [d["t_on"]], f64)
         st = d["stages"]
-        ipar = np.array([npk, len(st), sum(st), *st], np.int64)
         nstate = sum(st) + sum(2 * npk * n for n in st)
+        ords = d["orders"]
+        # integer orders >= 1 without fixed offsets: the kernel uses one cos per lift and the
+        # Chebyshev recurrence cos((k+1)w) = 2 cos(w) cos(kw) - cos((k-1)w)
+        integer = all(float(o).is_integer() and 1 <= o <= 64 for o in ords) and \
+            not any(d["fixed_hz"])
+        kmax = int(max(ords)) if integer else 0
+        ipar = np.array([npk, len(st), sum(st), *st, kmax], np.int64)
         for ch in range(len(in_idx)):
             yield (K.OP_RESONATOR, 1, in_idx[ch : ch + 1], out_idx[ch : ch + 1], par, ipar,
                    np.zeros(nstate))
@@ -662,8 +668,11 @@ def _lower(s: BlockSpec, in_idx: np.ndarray, out_idx: np.ndarray, dt: float):
         bz = d["zeros"]
         par = np.concatenate([np.asarray(d["orders"], f64), np.asarray(d["fixed_hz"], f64),
                               np.column_stack([bz.real, bz.imag]).ravel()])
-        ipar = np.array([len(d["orders"]), len(bz), 1 if d["mode"] == "fundamental" else 0],
-                        np.int64)
+        ords = d["orders"]
+        integer = all(float(o).is_integer() and 1 <= o <= 64 for o in ords) and \
+            not any(d["fixed_hz"]) and not np.any(bz.imag != 0)
+        ipar = np.array([len(ords), len(bz), 1 if d["mode"] == "fundamental" else 0,
+                         int(max(ords)) if integer else 0], np.int64)
         yield (K.OP_ZPEC_GAIN, 1, in_idx, out_idx, par, ipar, np.zeros(0))
     else:  # pragma: no cover - guarded by the builder methods
         raise ConfigError("block.kind", s.kind, "a known block kind")
