@@ -121,3 +121,24 @@ def test_notch_removes_the_bending_mode_excitation(varying):
     for ax in ("XT", "YT"):
         assert plain[ax] > 1.5 * lqgi[ax], (ax, plain[ax], lqgi[ax])
         assert notch[ax] < 1.15 * lqgi[ax], (ax, notch[ax], lqgi[ax])
+
+
+def test_a_stabilizer_the_user_brings_gives_the_same_plug_in():
+    import control
+    import numpy as np
+
+    from amblab.plants import mbc500_axis
+    from amblab.scenario import load_scenario
+    from amblab.stabilizers.lqgi import MBC500_LQGI_WEIGHTS, design_lqgi
+
+    text = example_text("kang-tsao-2016-constant")
+    text = text[: text.index("[[variant]]")].replace('reference_run = "LQGi only"', "")
+    text = text.replace("duration_s = 1.0", "duration_s = 0.4").replace(
+        "start_s = 0.7\nend_s = 1.0", "start_s = 0.3\nend_s = 0.4")
+    ref = amblab.run(text)
+    scn = load_scenario(text)
+    scn.stabilizer = {"type": "given", "controller": control.append(
+        *[design_lqgi(mbc500_axis(a), 1e-4, **MBC500_LQGI_WEIGHTS).controller for a in AXES])}
+    res = amblab.run(scn)
+    y0, y1 = ref.signals["ym"], res.signals["ym"]
+    assert np.max(np.abs(y1 - y0)) < 1e-9 * np.max(np.abs(y0))

@@ -21,8 +21,8 @@
   ``q = z^m L s`` with ``s = e + z^-m q``, so at a frozen speed ``q = z^m D e`` exactly and the
   coefficients follow the measured speed every sample with the state kept.
 
-Decision on Eq. 6: the printed bandwidth ``pi (beta - rho) / (2 pi T_s)`` is ~5x the -3 dB
-width of the notch; the width measured on Eq. 5 is ``(beta - rho) / (pi T_s)`` [Hz] for
+Decision on Eq. 6: the printed bandwidth ``pi (beta - rho) / (2 pi T_s)`` is ``pi/2`` times the
+-3 dB width of the notch; the width measured on Eq. 5 is ``(beta - rho) / (pi T_s)`` [Hz] for
 ``rho`` near 1 (:func:`notch_bandwidth_hz` measures it, :func:`eq6_bandwidth_hz` gives the
 corrected approximation).
 """
