@@ -125,7 +125,7 @@ def _per_block_system(prog, speed: np.ndarray, dt: float, rec: list[str]):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=4.0, help="simulated time [s] (amblab)")
-    ap.add_argument("--repeats", type=int, default=5, help="repeats (best is reported)")
+    ap.add_argument("--repeats", type=int, default=15, help="repeats (best is reported)")
     ap.add_argument("--slow-seconds", type=float, default=0.02,
                     help="simulated time [s] for python-control's per-sample path")
     args = ap.parse_args()
