@@ -104,3 +104,23 @@ def test_sensitivity_zone_and_robust_stability_report(yt):
                      uncertainty=lambda f: 2.0 * np.abs(control.evalfr(big, 2j * np.pi * f))
                      if np.isscalar(f) else np.array([2.0 * abs(control.evalfr(big, 2j * np.pi
                                                                                * x)) for x in f]))
+
+
+def test_bad_plug_in_tables_name_the_field():
+    import amblab
+    from amblab.errors import ScenarioError
+    from amblab.scenario import example_text
+
+    base = example_text("kang-tsao-2016-constant")
+    base = base[: base.index("[[variant]]")].replace('reference_run = "LQGi only"', "")
+    cases = [('method = "zpec"', 'method = "zpxc"', "method"),
+             ('lifting = "eq18"', 'lifting = "lifted"', "lifting"),
+             ("rho = 0.993", "rho = 1.2", "rho"),
+             ("orders = [1.0]", 'orders = ["one"]', "orders"),
+             ('lifting = "eq18"', 'lifting = "eq18"\nallpass_r = "sharp"', "allpass_r"),
+             ('lifting = "eq18"', 'lifting = "eq18"\nnotch = { freq_hz = 9000.0, q = 3.0 }',
+              "notch"),
+             ('lifting = "eq18"', 'lifting = "eq18"\ncolour = 1', "colour")]
+    for old, new, fld in cases:
+        with pytest.raises(ScenarioError, match=rf"plugin\[0\]\..*{fld}"):
+            amblab.run(base.replace(old, new, 1))

@@ -200,6 +200,15 @@ _KEYS = {"orders", "rho", "beta", "peak", "method", "lifting", "gamma", "speed_h
          "allpass_r", "notch", "axes", "design_plant", "cancel_tol", "checks"}
 
 
+def _num(table: dict, key: str, default: float, fld: str, lo: float = -np.inf,
+         hi: float = np.inf) -> float:
+    v = table.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or \
+            not lo < v < hi:
+        raise ScenarioError(f"{fld}.{key}", v, f"a number in ({lo:g}, {hi:g})")
+    return float(v)
+
+
 def _str_choice(table: dict, key: str, default: str, allowed: Sequence[str], fld: str) -> str:
     v = table.get(key, default)
     if v not in allowed:
@@ -248,7 +257,9 @@ def resonator_plugin(b: LoopBuilder, table: dict, fld: str, ctx) -> str:
     if not isinstance(axes, list) or any(a not in names for a in axes):
         raise ScenarioError(f"{fld}.axes", axes, f"a list of axes among {names}")
     speeds = np.asarray(ctx.speed_hz, float)
-    spd = table.get("speed_hz", float(speeds[0]) if speeds.size else 0.0)
+    spd = _num(table, "speed_hz", float(speeds[0]) if speeds.size else 0.0, fld)
+    allpass_r = _num(table, "allpass_r", 0.9, fld, 0.0, 1.0)
+    cancel_tol = _num(table, "cancel_tol", 1e-9, fld, 0.0, 1.0)
     notch = table.get("notch")
     notch_axes = names
     if notch is not None:
@@ -256,8 +267,12 @@ def resonator_plugin(b: LoopBuilder, table: dict, fld: str, ctx) -> str:
             raise ScenarioError(f"{fld}.notch", notch, "a table {freq_hz = ..., q = ...}")
         notch = dict(notch)
         notch_axes = notch.pop("axes", names)
-        if set(notch) - {"freq_hz", "q"}:
-            raise ScenarioError(f"{fld}.notch", table["notch"], "keys freq_hz, q, axes")
+        if set(notch) - {"freq_hz", "q"} or not isinstance(notch_axes, list) or \
+                any(a not in names for a in notch_axes):
+            raise ScenarioError(f"{fld}.notch", table["notch"],
+                                f"keys freq_hz [Hz], q, axes (a list among {names})")
+        for key in ("freq_hz", "q"):
+            _num(notch, key, 0.0, f"{fld}.notch", 0.0)
     design_plant = plant
     if "design_plant" in table:
         dp = table["design_plant"]
@@ -276,9 +291,8 @@ def resonator_plugin(b: LoopBuilder, table: dict, fld: str, ctx) -> str:
         try:
             designs.append(design_axis_resonator(
                 g, peaks, method=method, lifting=lifting, gamma=gamma, speed_hz=spd,
-                allpass_r=float(table.get("allpass_r", 0.9)),
-                notch=notch if ax in notch_axes else None,
-                cancel_tol=float(table.get("cancel_tol", 1e-9)), axis=ax))
+                allpass_r=allpass_r, notch=notch if ax in notch_axes else None,
+                cancel_tol=cancel_tol, axis=ax))
         except ConfigError as exc:
             raise ScenarioError(f"{fld}.{exc.field}", exc.value, exc.allowed) from None
     report = {"axes": {d.axis: d.report() for d in designs if d is not None}}
