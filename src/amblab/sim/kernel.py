@@ -33,6 +33,7 @@ __all__ = [
     "OP_MODULATE",
     "OP_RESONATOR",
     "OP_ZPEC_GAIN",
+    "OP_GNF",
     "OP_SCHED_LTI",
     "SIG_T",
     "SIG_SPEED",
@@ -52,9 +53,10 @@ OP_TVSOS = 5  # cascade of biquads whose coefficients follow the measured speed
 OP_ANGLE_LTI = 6  # discrete state space advanced on rotor-angle events, output held
 OP_MODULATE = 7  # y = u cos(order * theta_meas + phase): coefficients driven by the angle
 OP_SCHED_LTI = 8  # discrete state space, matrices interpolated linearly in the measured speed
+# 9-10 Kang & Tsao plug-in blocks, 11-12 Xu (2017) blocks, 13-14 Okada angular blocks
 OP_RESONATOR = 9  # Kang & Tsao (2016) internal model z^m L/(1 - L), lifted, speed-following
 OP_ZPEC_GAIN = 10  # y = u / gamma(measured speed), ZPEC scaling chosen over the peaks
-# 11-12 Xu (2017) blocks, 13-14 Okada angular blocks
+OP_GNF = 11  # closed-loop generalized notch filter at order * measured speed (Xu 2017 Eq. 8-11)
 
 SIG_T = 0
 SIG_SPEED = 1
@@ -301,6 +303,10 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                 gam = g0 if mode == 1 else 0.5 * (gmin + gmax)
                 for i in range(no):
                     sig[out_idx[o0 + i]] = sig[in_idx[i0 + i]] / gam
+            elif op == OP_GNF:
+                # synchronous estimate y_f = Re(c) per channel, from the state alone
+                for i in range(no):
+                    sig[out_idx[o0 + i]] = state[s0 + 2 * i]
             elif op == OP_MODULATE:
                 cth = math.cos(par[p0] * sig[SIG_THETA_MEAS] + par[p0 + 1])
                 for i in range(no):
@@ -462,6 +468,20 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                     scratch[m + i] = acc
                 for i in range(n):
                     state[s0 + i] = scratch[m + i]
+            elif op == OP_GNF:
+                # Xu, Chen & Liu (2017) Eq. 8-9 sampled: y_k = xi dt sum_{j<k} x_j cos(w (k-j)),
+                # x = z - y_f, kept as c = y + j y~ rotating by w = 2 pi order speed_meas dt:
+                # c <- exp(j w) (c + xi dt x)
+                xdt = par[p0] * dt
+                w = TWO_PI * par[p0 + 1] * sig[SIG_SPEED_MEAS] * dt
+                cw = math.cos(w)
+                sw = math.sin(w)
+                for i in range(m):
+                    cr = state[s0 + 2 * i]
+                    ci = state[s0 + 2 * i + 1]
+                    cr = cr + xdt * (scratch[i] - cr)
+                    state[s0 + 2 * i] = cw * cr - sw * ci
+                    state[s0 + 2 * i + 1] = sw * cr + cw * ci
             elif op == OP_SCHED_LTI:
                 ng = ipar[q0 + 3]
                 spd = speed_meas[k]
