@@ -121,3 +121,15 @@ def test_bad_inputs_raise_amblab_errors(loops):
     unstable = control.ss(control.tf([1.0], [1.0, -1.2], DT))
     with pytest.raises(UnstableDesignError, match="pole"):
         design_zpec(unstable)
+
+
+def test_zmec_with_three_peaks_zeroes_the_phase_at_every_peak(loops):
+    # one Eq. 13 section per peak, corner frequencies found jointly (Sect. 3.3's "iterative
+    # design"): F G = 1 at 1x, 2x, 3x of 149.4 Hz and |F G| = 1 everywhere
+    g = loops["YT"]
+    inv = design_zmec(g, 149.4, [1.0, 2.0, 3.0])
+    assert len(inv.allpass) == 3
+    f = np.array([149.4, 298.8, 448.2, 1000.0, 3000.0])
+    fg = inv.response(f, 149.4) * _g(g, f)
+    np.testing.assert_allclose(fg[:3], 1.0, atol=1e-6)
+    np.testing.assert_allclose(np.abs(fg), 1.0, atol=1e-6)

@@ -457,15 +457,42 @@ def design_zpec(g, orders: Sequence[float] = (1.0,), *, gamma: str = "minimax",
                            (zeros, poles, gain))
 
 
+def _joint_allpass(fg_phase, w: np.ndarray, r: float, starts: int):
+    """One Eq. 13 section per peak, their ``w_ap`` found jointly (ZMEC with several peaks).
+
+    The phase of ``F G`` must vanish at every peak, but each section shifts the phase at all
+    of them (the "iterative design" of Kang & Tsao Sect. 3.3; designing one section per peak in
+    turn does not converge for the MBC500 Y axes). Least squares on ``(sin phi_k,
+    1 - cos phi_k)`` over the ``w_ap`` in (0, pi), from ``starts`` seeded starting points, with
+    ``r`` moved towards 1 (halving ``1 - r``) while no solution is found.
+    """
+    import scipy.optimize as so
+
+    rng = np.random.default_rng(2016)
+
+    def resid(x, rr):
+        ph = fg_phase([(float(v), rr) for v in x])
+        return np.concatenate([np.sin(ph), 1 - np.cos(ph)])
+
+    while r <= 0.999:
+        for _ in range(starts):
+            x0 = rng.uniform(0.2, 4.0, len(w)) * w
+            sol = so.least_squares(resid, np.clip(x0, 1e-4, math.pi - 1e-4), args=(r,),
+                                   bounds=(1e-4, math.pi - 1e-4))
+            if np.max(np.abs(fg_phase([(float(v), r) for v in sol.x]))) < 1e-9:
+                return [(float(v), r) for v in sol.x]
+        r = 1 - 0.5 * (1 - r)
+    return None
+
+
 def design_zmec(g, speed_hz: float, orders: Sequence[float] = (1.0,), *, r: float = 0.9,
                 notch: dict | None = None, cancel_tol: float = 1e-9,
-                unstable_tol: float = 0.0, iterations: int = 50,
+                unstable_tol: float = 0.0, iterations: int = 30,
                 fixed_hz: Sequence[float] | None = None) -> InversionDesign:
     """ZMEC inversion with automatic Eq. 13 all-pass phase compensation (Eq. 12-13, 15).
 
-    One all-pass section per peak whose ``F G`` has a phase error; with several peaks the
-    sections are designed in turn until every peak's phase is zero (Gauss-Seidel, the
-    "iterative design" of Sect. 3.3).
+    One all-pass section per peak; with several peaks their corner frequencies are found
+    jointly (:func:`_joint_allpass`) so that the phase of ``F G`` is zero at every peak.
 
     Parameters
     ----------
@@ -480,7 +507,7 @@ def design_zmec(g, speed_hz: float, orders: Sequence[float] = (1.0,), *, r: floa
     notch, cancel_tol, unstable_tol, fixed_hz
         As :func:`design_zpec`.
     iterations : int
-        Maximum Gauss-Seidel sweeps.
+        Seeded starting points per ``r`` of the joint all-pass design (several peaks).
 
     Returns
     -------
@@ -514,19 +541,14 @@ def design_zmec(g, speed_hz: float, orders: Sequence[float] = (1.0,), *, r: floa
         return np.angle(val)
 
     sections: list[tuple[float, float]] = []
-    if nu:
-        sections = [(0.5 * math.pi, r) for _ in w]
-        for _ in range(iterations):
-            for i in range(len(w)):
-                others = sections[:i] + sections[i + 1:]
-                ph = fg_phase(others)[i]
-                sections[i] = design_allpass(-ph, float(w[i]), r)
-            if np.max(np.abs(fg_phase(sections))) < 1e-10:
-                break
-        else:
+    if nu and len(w) == 1:
+        sections = [design_allpass(-fg_phase([])[0], float(w[0]), r)]
+    elif nu:
+        sections = _joint_allpass(fg_phase, w, r, iterations)
+        if sections is None:
             raise UnstableDesignError(
-                f"ZMEC all-pass design did not converge for orders {list(orders)} at "
-                f"{speed_hz} Hz: residual phase {np.max(np.abs(fg_phase(sections))):.3g} rad")
+                f"ZMEC all-pass design found no {len(w)} Eq. 13 sections that zero the phase of "
+                f"F G at orders {list(orders)} at {speed_hz} Hz (r from {r} up to 0.999)")
     f = f0
     for c, rr in sections:
         s = allpass_eq13(c, rr)
