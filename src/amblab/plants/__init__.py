@@ -10,6 +10,7 @@ from .mbc500 import (
     mbc500_zpk,
     tr_to_ends,
 )
+from .mbc500_flex import bending_factor, mbc500_flex_axis, mbc500_flex_plant
 from .single_axis import okada_data, pd_closed_loop, single_axis_plant, single_axis_ss
 
 __all__ = [
@@ -25,4 +26,7 @@ __all__ = [
     "single_axis_plant",
     "single_axis_ss",
     "pd_closed_loop",
+    "bending_factor",
+    "mbc500_flex_axis",
+    "mbc500_flex_plant",
 ]

@@ -10,6 +10,7 @@ from ..errors import ConfigError, ScenarioError
 from ..systems import as_statespace
 from .base import Plant
 from .mbc500 import mbc500_plant
+from .mbc500_flex import mbc500_flex_plant
 from .rigid_rotor import rigid_rotor_plant, xu2017_params
 from .single_axis import single_axis_plant
 
@@ -25,6 +26,14 @@ def _keys(table: dict, allowed: set[str], fld: str) -> None:
 def _mbc500(table: dict) -> Plant:
     _keys(table, {"preset"}, "plant")
     return mbc500_plant()
+
+
+def _mbc500_flex(table: dict) -> Plant:
+    _keys(table, {"preset", "mode_hz", "zeta", "residue"}, "plant")
+    try:
+        return mbc500_flex_plant(table.get("mode_hz"), table.get("zeta"), table.get("residue"))
+    except ConfigError as exc:
+        raise ScenarioError(f"plant.{exc.field}", exc.value, exc.allowed) from None
 
 
 def custom_plant(table: dict) -> Plant:
@@ -97,4 +106,5 @@ def _okada(table: dict) -> Plant:
 
 #: preset name -> function(scenario [plant] table) -> Plant
 PLANT_PRESETS: dict[str, Callable[[dict], Plant]] = {"mbc500": _mbc500, "custom": custom_plant,
+                                                    "mbc500-flex": _mbc500_flex,
                                                     "xu2017": _xu2017, "okada": _okada}

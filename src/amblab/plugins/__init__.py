@@ -11,17 +11,19 @@ control after C1). ``table`` holds the plug-in's own keys (the runner strips
 
 from collections.abc import Callable
 
+from . import resonator_tables  # noqa: F401  (registers the table bending_band_rms)
 from .angular_rc import angular_rc_plugin
 from .context import COMMON_PLUGIN_KEYS, INJECT_POINTS, PluginContext
 from .lti import lti_plugin
+from .resonator_plugin import resonator_plugin
 from .time_rc import time_rc_plugin
 from .xu2017 import xu_gnf_plugin, xu_rc_plugin
 from .xu2017_analysis import xu_rc_table  # noqa: F401  (registers the post-run table)
 
 __all__ = ["PLUGINS", "PluginContext", "COMMON_PLUGIN_KEYS", "INJECT_POINTS", "lti_plugin",
-           "angular_rc_plugin", "time_rc_plugin"]
+           "angular_rc_plugin", "time_rc_plugin", "resonator_plugin"]
 
 #: plug-in type -> builder function (see the module docstring)
-PLUGINS: dict[str, Callable] = {"lti": lti_plugin, "xu_gnf": xu_gnf_plugin,
-                                "xu_rc": xu_rc_plugin, "angular_rc": angular_rc_plugin,
-                                "time_rc": time_rc_plugin}
+PLUGINS: dict[str, Callable] = {"lti": lti_plugin, "resonator": resonator_plugin,
+                                "xu_gnf": xu_gnf_plugin, "xu_rc": xu_rc_plugin,
+                                "angular_rc": angular_rc_plugin, "time_rc": time_rc_plugin}

@@ -55,6 +55,10 @@ class PluginContext:
     reports : dict
         Design reports (JSON-able) the builder wants in ``summary.json``
         (``meta.plugin_reports``).
+    on_s : float
+        Switch-on time of the plug-in [s] (its output is gated on then); a builder whose
+        blocks must not run before (e.g. a marginally stable internal model) can hold them
+        at zero until then.
     """
 
     plant: Plant
@@ -69,6 +73,7 @@ class PluginContext:
     on_s: float = 0.0
     error: str = "e"
     reports: dict = field(default_factory=dict)
+    on_s: float = 0.0
 
     @property
     def output_width(self) -> int:
