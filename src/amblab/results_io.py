@@ -1,0 +1,263 @@
+"""Results on disk: the HDF5 layout, and atomic writes of a run's files.
+
+HDF5 layout (readable with MATLAB's ``h5read``/``h5readatt``; only float64 datasets and
+string/float attributes, no compound types, no pickles)::
+
+    /                 attrs: format = "amblab-results", format_version (float), amblab_version,
+                             note (how MATLAB sees the arrays)
+    /time_s           (n,)        float64, attr units = "s"
+    /speed_hz         (n,)        float64, attr units = "Hz"   measured rotor speed
+    /theta_rad        (n,)        float64, attr units = "rad"  rotor angle
+    /signals/<name>   (n, width)  float64, attrs channels, units (string arrays)
+    /scenario         scalar string dataset: the scenario as TOML text
+    /meta             group; one attribute per metadata entry (numbers as float64, text as
+                      string, anything else as JSON text) and attr json = all of it as JSON
+    /analysis         group; attrs orders, window_names, window_start_s, window_end_s,
+                      summary_signals (absent = all signals)
+    /tables_json      scalar string dataset: extra tables as JSON text
+    /variants/<name>/ the same layout (without the root format attributes) for each run
+                      of a scenario's [[variant]] tables, side by side with this one
+
+HDF5 stores arrays row-major: MATLAB's ``h5read`` returns ``/signals/y`` as ``(width, n)``;
+transpose it (``y = h5read(f, '/signals/y').'``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import h5py
+import numpy as np
+
+from . import __version__
+from .errors import ConfigError
+
+if TYPE_CHECKING:
+    from .results import Results
+
+__all__ = ["write_results", "write_h5", "read_h5", "FORMAT_NAME", "FORMAT_VERSION"]
+
+FORMAT_NAME = "amblab-results"
+FORMAT_VERSION = 1.0
+
+_RESULTS_FILE = "results.h5"
+_SUMMARY_FILE = "summary.json"
+_MATLAB_NOTE = (
+    "Arrays are stored row-major as (n, width). MATLAB h5read returns them transposed, "
+    "(width, n): use h5read(file, '/signals/y').' to get one column per channel."
+)
+
+
+def write_h5(self: Results, f) -> None:
+    """Write ``self`` (a Results) into an open HDF5 file or group (the layout above)."""
+    f.attrs["format"] = FORMAT_NAME
+    f.attrs["format_version"] = FORMAT_VERSION
+    f.attrs["amblab_version"] = __version__
+    f.attrs["note"] = _MATLAB_NOTE
+    for name, arr, unit in (
+        ("time_s", self.time_s, "s"),
+        ("speed_hz", self.speed_hz, "Hz"),
+        ("theta_rad", self.theta_rad, "rad"),
+    ):
+        ds = f.create_dataset(name, data=np.asarray(arr, dtype=np.float64))
+        ds.attrs["units"] = unit
+    grp = f.create_group("signals", track_order=True)
+    for name, arr in self.signals.items():
+        ds = grp.create_dataset(name, data=np.asarray(arr, dtype=np.float64))
+        ds.attrs["channels"] = _str_array(self.channels[name])
+        ds.attrs["units"] = _str_array(self.units[name])
+    f.create_dataset("scenario", data=self.scenario_toml, dtype=h5py.string_dtype())
+    meta = f.create_group("meta", track_order=True)
+    meta_json = _jsonable(dict(self.meta))
+    meta.attrs["json"] = json.dumps(meta_json, allow_nan=False)
+    for key, value in meta_json.items():
+        if key == "json":
+            continue
+        if isinstance(value, bool) or value is None:
+            meta.attrs[key] = json.dumps(value)
+        elif isinstance(value, int | float):
+            meta.attrs[key] = np.float64(value)
+        elif isinstance(value, str):
+            meta.attrs[key] = value
+        else:
+            meta.attrs[key] = json.dumps(value, allow_nan=False)
+    ana = f.create_group("analysis")
+    ana.attrs["orders"] = np.asarray(self.orders, dtype=np.float64)
+    ana.attrs["window_names"] = _str_array([w.name for w in self.windows])
+    ana.attrs["window_start_s"] = np.asarray([w.start_s for w in self.windows], np.float64)
+    ana.attrs["window_end_s"] = np.asarray([w.end_s for w in self.windows], np.float64)
+    if self.summary_signals is not None:
+        ana.attrs["summary_signals"] = _str_array(self.summary_signals)
+    f.create_dataset(
+        "tables_json",
+        data=json.dumps(_jsonable(dict(self.tables)), allow_nan=False),
+        dtype=h5py.string_dtype(),
+    )
+    if self.variants:
+        grp = f.create_group("variants", track_order=True)
+        for name, v in self.variants.items():
+            write_h5(v, grp.create_group(name, track_order=True))
+
+
+def read_h5(cls: type[Results], f) -> Results:
+    """A ``cls`` (Results) from an open HDF5 file or group written by :func:`write_h5`."""
+    from .results import Window
+
+    signals, channels, units = {}, {}, {}
+    for name, ds in f["signals"].items():
+        signals[name] = ds[()]
+        channels[name] = [str(s) for s in ds.attrs["channels"]]
+        units[name] = [str(s) for s in ds.attrs["units"]]
+    meta = json.loads(_attr_str(f["meta"].attrs["json"]))
+    ana = f["analysis"].attrs
+    windows = [
+        Window(str(n), float(a), float(b))
+        for n, a, b in zip(
+            ana["window_names"], ana["window_start_s"], ana["window_end_s"], strict=True
+        )
+    ]
+    summary_signals = (
+        [str(s) for s in ana["summary_signals"]] if "summary_signals" in ana else None
+    )
+    variants = {name: read_h5(cls, g) for name, g in f["variants"].items()} \
+        if "variants" in f else {}
+    return cls(
+        time_s=f["time_s"][()],
+        signals=signals,
+        channels=channels,
+        units=units,
+        speed_hz=f["speed_hz"][()],
+        theta_rad=f["theta_rad"][()],
+        scenario_toml=f["scenario"].asstr()[()],
+        meta=meta,
+        windows=windows,
+        orders=[float(o) for o in ana["orders"]],
+        summary_signals=summary_signals,
+        tables=json.loads(f["tables_json"].asstr()[()]),
+        variants=variants,
+    )
+
+
+# ------------------------------------------------------------------------------ write_results
+def write_results(
+    results: Results, outdir: str | os.PathLike, *, plots: bool = True
+) -> dict[str, Path]:
+    """Write ``results.h5``, ``summary.json`` and the PNG figures into ``outdir`` atomically.
+
+    Everything is built in a temporary sibling directory of ``outdir``; only when all files
+    were written are they moved into place (a new ``outdir`` is renamed into place in one
+    step; in an existing one each file is replaced with ``os.replace``, and figures listed in
+    the previous ``summary.json`` that this run does not produce are removed, so that old and
+    new results never mix). If anything fails, or the user presses Ctrl-C, nothing new is left
+    in ``outdir`` and the temporary directory is removed.
+
+    Parameters
+    ----------
+    results : Results
+        What to write.
+    outdir : str or PathLike
+        Output directory; created (with its parents) if missing. Other files in it are kept.
+    plots : bool, optional
+        Write the figures (default True).
+
+    Returns
+    -------
+    dict of str to Path
+        File name -> final path, e.g. ``{"results.h5": ..., "summary.json": ..., ...}``.
+
+    Raises
+    ------
+    SignalError
+        If a recorded signal holds NaN/inf (nothing is written).
+    ConfigError
+        If ``outdir`` exists and is not a directory.
+    """
+    outdir = Path(outdir).absolute()
+    if outdir.exists() and not outdir.is_dir():
+        raise ConfigError("outdir", str(outdir), "a directory (or a path that does not exist yet)")
+    outdir.parent.mkdir(parents=True, exist_ok=True)
+    tmp: Path | None = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.tmp-", dir=outdir.parent))
+    try:
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700; outdir may become this dir
+        summary = results.summary()
+        results.to_hdf5(tmp / _RESULTS_FILE)
+        pngs = results.plot(tmp) if plots else []
+        names = [_RESULTS_FILE, _SUMMARY_FILE] + [p.name for p in pngs]
+        summary["files"] = names
+        text = json.dumps(summary, indent=2, allow_nan=False)
+        (tmp / _SUMMARY_FILE).write_text(text + "\n", encoding="utf-8")
+        if not outdir.exists():
+            os.replace(tmp, outdir)  # one atomic rename of the whole directory
+            tmp = None
+        else:
+            stale = [n for n in _previous_files(outdir / _SUMMARY_FILE) if n not in names]
+            # summary.json last: it is the index of the results that are in place
+            for name in sorted(names, key=lambda n: n == _SUMMARY_FILE):
+                os.replace(tmp / name, outdir / name)
+            for name in stale:
+                (outdir / name).unlink(missing_ok=True)
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+    return {name: outdir / name for name in names}
+
+
+def _previous_files(summary_path: Path) -> list[str]:
+    """Figures listed by an earlier ``summary.json`` (plain ``.png`` names only, for safety)."""
+    try:
+        files = json.loads(summary_path.read_text(encoding="utf-8")).get("files", [])
+    except (OSError, ValueError, AttributeError):
+        return []
+    if not isinstance(files, list):
+        return []
+    return [
+        n
+        for n in files
+        if isinstance(n, str) and n.endswith(".png") and Path(n).name == n and n[:1] != "."
+    ]
+
+
+def _umask() -> int:
+    """The process umask (read by setting and restoring it)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _str_array(items: Iterable[str]) -> np.ndarray:
+    return np.array([str(s) for s in items], dtype=h5py.string_dtype())
+
+
+def _attr_str(value: object) -> str:
+    if isinstance(value, bytes):
+        return value.decode("utf-8")
+    return "" if value is None else str(value)
+
+
+def _jsonable(obj: Any) -> Any:
+    """Convert to strict-JSON types: numpy to Python, non-finite floats to None."""
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, Sequence) and not isinstance(obj, str | bytes):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, bool | np.bool_):
+        return bool(obj)
+    if isinstance(obj, int | np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        value = float(obj)
+        return value if math.isfinite(value) else None
+    if obj is None or isinstance(obj, str):
+        return obj
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    return str(obj)
