@@ -119,30 +119,28 @@ def _lqgi(table: dict, plant: Plant, dt: float):
     return AxisDesigns(list(plant.outputs), designs, "lqgi"), ctrl
 
 
-def _pid(table: dict, plant: Plant, dt: float):
-    defaults = {"kp": None, "ki": 0.0, "kd": 0.0, "tau_d_s": None}
+def _pid_family(table: dict, plant: Plant, dt: float, kind: str, extra: dict, design):
+    """Per-axis PIDs of one form: ``kp`` and ``tau_d_s`` required (top level or every axis)."""
+    defaults = {"kp": None, "ki": 0.0, "kd": 0.0, "tau_d_s": None, **extra}
     for key in ("kp", "tau_d_s"):
         if key not in table and not all(key in a for a in table.get("axis", {}).values()):
-            raise ScenarioError(f"stabilizer.{key}", None, "a number (required for a PID)")
+            raise ScenarioError(f"stabilizer.{key}", None, f"a number (required for {kind})")
     defaults = {k: (0.0 if v is None else v) for k, v in defaults.items()}
-    designs = _designs(table, plant, dt, defaults, "pid",
-                       lambda sub, dt, p, name: design_pid(p["kp"], p["ki"], p["kd"],
-                                                           p["tau_d_s"], dt))
-    return AxisDesigns(list(plant.outputs), designs, "pid"), block_diagonal(designs)
+    designs = _designs(table, plant, dt, defaults, kind,
+                       lambda sub, dt, p, name: design(p, dt))
+    return AxisDesigns(list(plant.outputs), designs, kind), block_diagonal(designs)
+
+
+def _pid(table: dict, plant: Plant, dt: float):
+    return _pid_family(table, plant, dt, "pid", {},
+                       lambda p, dt: design_pid(p["kp"], p["ki"], p["kd"], p["tau_d_s"], dt))
 
 
 def _pid_eq4(table: dict, plant: Plant, dt: float):
     """Okada et al. Eq. 4 PID; ``sensor_gain`` [V/m] divides gains given per metre."""
-    defaults = {"kp": None, "ki": 0.0, "kd": 0.0, "tau_d_s": None, "sensor_gain": 1.0}
-    for key in ("kp", "tau_d_s"):
-        if key not in table and not all(key in a for a in table.get("axis", {}).values()):
-            raise ScenarioError(f"stabilizer.{key}", None, "a number (required for pid_eq4)")
-    defaults = {k: (0.0 if v is None else v) for k, v in defaults.items()}
-    designs = _designs(table, plant, dt, defaults, "pid_eq4",
-                       lambda sub, dt, p, name: design_pid_eq4(p["kp"], p["ki"], p["kd"],
-                                                               p["tau_d_s"], dt,
-                                                               p["sensor_gain"]))
-    return AxisDesigns(list(plant.outputs), designs, "pid_eq4"), block_diagonal(designs)
+    return _pid_family(table, plant, dt, "pid_eq4", {"sensor_gain": 1.0},
+                       lambda p, dt: design_pid_eq4(p["kp"], p["ki"], p["kd"], p["tau_d_s"],
+                                                    dt, p["sensor_gain"]))
 
 
 def _given(table: dict, plant: Plant, dt: float):
