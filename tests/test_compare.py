@@ -92,7 +92,7 @@ def test_variants_equal_separate_runs_of_the_same_scenarios():
 def test_variants_go_to_hdf5_summary_and_plots(tmp_path):
     res = amblab.run(VARIANTS)
     files = write_results(res, tmp_path / "out")
-    assert "compare_spectrum_y.png" in files and "compare_rms_u.png" in files
+    assert {"compare_spectrum_y.png", "compare_rms_u.png", "compare_time_y.png"} <= set(files)
     back = Results.from_hdf5(files["results.h5"])
     assert list(back.variants) == ["stabilizer only", "slower"]
     np.testing.assert_array_equal(back.variants["slower"].signals["u"],

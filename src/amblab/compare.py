@@ -15,7 +15,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .analysis.spectrum import amplitude_spectrum, to_db
-from .plots import _figure_legend, _peak_hold, _save
+from .plots import _draw_trace, _figure_legend, _peak_hold, _save, si_scale
 
 if TYPE_CHECKING:
     from .results import Results
@@ -102,6 +102,8 @@ def plot_comparison(runs: dict[str, Results], outdir: str | os.PathLike) -> list
     ``compare_spectrum_<signal>.png``: amplitude spectra [dB re 1 unit] of every run over the
     last analysis window (trimmed to whole revolutions), one panel per channel.
     ``compare_rms_<signal>.png``: RMS per channel and run in every window, as grouped bars.
+    ``compare_time_<signal>.png``: the time traces of every run overlaid, one panel per channel
+    (e.g. Kang & Tsao (2016) Fig. 14: the plug-ins' switch-on side by side).
 
     Parameters
     ----------
@@ -171,4 +173,30 @@ def plot_comparison(runs: dict[str, Results], outdir: str | os.PathLike) -> list
         _figure_legend(fig, axes[0], title=None, ncols=3)
         fig.suptitle(f"{first.name}: RMS of '{sig}' per run")
         paths.append(_save(fig, outdir / f"compare_rms_{stem}.png"))
+        paths.append(_save(_time_figure(runs, sig), outdir / f"compare_time_{stem}.png"))
     return paths
+
+
+def _time_figure(runs: dict[str, Results], sig: str) -> Figure:
+    """Time traces of one signal, every run overlaid (largest first, so none is hidden)."""
+    labels = list(runs)
+    first = runs[labels[0]]
+    width = first.signals[sig].shape[1]
+    fig = Figure(figsize=(9.0, 1.2 + 1.9 * width), layout="constrained")
+    axes = fig.subplots(width, 1, sharex=True, squeeze=False)[:, 0]
+    have = [lab for lab in labels if sig in runs[lab].signals]
+    for j, ax in enumerate(axes):
+        unit = first.units[sig][j]
+        top = max(float(np.max(np.abs(runs[lab].signals[sig][:, j]))) for lab in have)
+        factor, shown = si_scale(top, unit)
+        size = {lab: float(np.std(runs[lab].signals[sig][:, j])) for lab in have}
+        for lab in sorted(have, key=lambda k: -size[k]):
+            res = runs[lab]
+            _draw_trace(ax, res.time_s, res.signals[sig][:, j] * factor,
+                        f"C{labels.index(lab) % 10}", 0.7, label=lab if j == 0 else None)
+        ax.set_ylabel(f"{first.channels[sig][j]} [{shown}]" if shown else first.channels[sig][j])
+        ax.grid(True, alpha=0.4)
+    axes[-1].set_xlabel("time [s]")
+    _figure_legend(fig, axes[0], title=None, ncols=3)
+    fig.suptitle(f"{first.name}: '{sig}' over time, runs overlaid")
+    return fig
