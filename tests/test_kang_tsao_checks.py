@@ -124,3 +124,33 @@ def test_bad_plug_in_tables_name_the_field():
     for old, new, fld in cases:
         with pytest.raises(ScenarioError, match=rf"plugin\[0\]\..*{fld}"):
             amblab.run(base.replace(old, new, 1))
+
+
+def test_per_peak_bank_gives_fg_1_at_every_peak_and_its_formulas_match_the_loop(yt):
+    # gamma = "per-peak": a bank of one-peak resonators, F_k = z^m F_c / gamma_k. F_k G = 1
+    # at peak k (G by python-control), and S, T of the bank's a/h form equal the loop the
+    # engine implements, assembled by python-control (d -> e is -S, d -> y is -T)
+    p, c1, g = yt
+    ax = design_axis_resonator(g, THREE, gamma="per-peak", axis="YT")
+    scalar = design_axis_resonator(g, THREE, axis="YT")
+    assert len(ax.bank) == 3
+    for sp in (100.0, 149.4, 200.0):
+        for k, pk in enumerate(ax.bank):
+            f0 = pk.peaks[0].freq_hz(sp)
+            gk = control.evalfr(g, np.exp(2j * np.pi * f0 * DT))
+            assert abs(ax.f_bank([f0], sp)[k][0] * gk - 1.0) < 1e-6, (sp, k)
+        fg1 = scalar.f([sp], sp)[0] * control.evalfr(g, np.exp(2j * np.pi * sp * DT))
+        assert abs(fg1 - 1.0) > 0.3                 # one scalar gamma misses 1x on YT
+    prog = _one_axis_loop(ax, p, c1)
+    sys = assemble_lti(prog, 149.4, outputs=["e", "y"])
+    f = np.array([37.0, 90.0, 160.0, 333.0, 1500.0])
+    h = np.array([control.evalfr(sys, zi)[:, 0] for zi in np.exp(2j * np.pi * f * DT)])
+    from amblab.plugins.checks import _loop_ha
+    k, hh, a = _loop_ha(ax, p, c1, f, 149.4)
+    np.testing.assert_allclose(-h[:, 0], (1 / (1 + k)) * hh / (hh + k / (1 + k) * a), rtol=1e-6)
+    np.testing.assert_allclose(-h[:, 1], k * (hh + a) / (hh + k * (hh + a)), rtol=1e-6)
+    # Eq. 9 of the bank is far from 1 (the scalar gamma's is 0.59), the loop as implemented
+    # is stable, and the sensitivity stays in zone A
+    assert eq9_check(ax, p, c1, SPEEDS).value < 0.1 < eq9_check(scalar, p, c1, SPEEDS).value
+    assert certify_axis(ax, p, c1, SPEEDS).passed
+    assert sensitivity_check(ax, p, c1, SPEEDS)["zone"] == "A"

@@ -114,10 +114,24 @@ def test_one_peak_converges_within_0_1_s_on_all_axes(constant_clean):
         assert all(conv[ax] is not None and conv[ax] < 0.1 for ax in AXES), (run, conv)
 
 
+def test_three_peaks_with_one_gamma_per_peak_converge_within_0_1_s(constant_clean):
+    # one scalar gamma leaves F G(1x) = 0.42 on YT (slow 1x adaptation); the per-peak bank
+    # gives F_k G = 1 at every peak and brings the three-peak plug-in under the paper's 0.1 s
+    conv = {run: constant_clean.variants[run].tables["convergence_s"]["plugin0"]["ym"]
+            for run in ("3-peak ZPEC", "3-peak ZPEC per-peak")}
+    assert all(conv["3-peak ZPEC per-peak"][ax] < 0.1 for ax in AXES), conv
+    assert conv["3-peak ZPEC"]["YT"] > 0.1, conv             # the scalar gamma's YT lag
+    for order in (1, 2, 3):
+        ref = _db(constant_clean, "steady", "LQGi only", order)
+        got = _db(constant_clean, "steady", "3-peak ZPEC per-peak", order)
+        assert all(ref[ax] - got[ax] >= 60.0 for ax in AXES), (order, ref, got)
+
+
 def test_three_peaks_reach_levitate_only_and_stay_in_zone_a(constant, varying):
     rms = constant.tables["comparison"]["rms"]["steady"]["ym"]
     for ax in AXES:
         assert rms["3-peak ZPEC"][ax] < 1.10 * rms["levitate only"][ax]
+        assert rms["3-peak ZPEC per-peak"][ax] < 1.10 * rms["levitate only"][ax]
         assert rms["LQGi only"][ax] > 5 * rms["levitate only"][ax]
     # Table 3: over the whole varying run (at the paper's ramp rates) and over each segment
     for window, *_ in WINDOWS:
@@ -125,8 +139,8 @@ def test_three_peaks_reach_levitate_only_and_stay_in_zone_a(constant, varying):
         for run in ("three-peak", "three-peak with notch"):
             for ax in AXES:
                 assert rms[run][ax] < 1.10 * rms["levitate only"][ax], (window, run, ax)
-    for res in (constant.variants["3-peak ZPEC"], varying, varying.variants[
-            "three-peak with notch"]):
+    for res in (constant.variants["3-peak ZPEC"], constant.variants["3-peak ZPEC per-peak"],
+                varying, varying.variants["three-peak with notch"]):
         checks = res.meta["plugin_reports"][0]["resonator"]["checks"]
         for ax in AXES:
             assert checks[ax]["sensitivity"]["peak_s"] < 3.0

@@ -145,7 +145,7 @@ def eq9_check(ax: AxisResonator, plant_c, c1, speeds_hz: Sequence[float]) -> Che
     worst = (-1.0, math.nan, math.nan)
     for sp in speeds_hz:
         f = frequency_grid(ax, sp)
-        val = np.abs(ax.peak_filter.l(f, sp) * (1 - ax.f(f, sp) * fast_freqresp(g, f)))
+        val = ax.eq9(f, sp, fast_freqresp(g, f))
         i = int(np.argmax(val))
         if val[i] > worst[0]:
             worst = (float(val[i]), float(sp), float(f[i]))
@@ -160,14 +160,22 @@ def _loop_parts(ax: AxisResonator, plant_c, c1, f, sp):
     return k, lv, fg
 
 
+def _loop_ha(ax: AxisResonator, plant_c, c1, f, sp):
+    """``K = C1 P`` and ``C_r = a / h`` (:meth:`AxisResonator.parts`) on a grid."""
+    pd = plant_c if is_discrete(as_statespace(plant_c)) else zoh(plant_c, ax.dt)
+    k = fast_freqresp(control.series(c1, pd), f)
+    h, a = ax.parts(f, sp)
+    return k, h, a
+
+
 def sensitivity_check(ax: AxisResonator, plant_c, c1, speeds_hz: Sequence[float]) -> dict:
     """Peak |S| with the plug-in (Eq. 19) and without, and the ISO 14839-3 zones."""
     best: dict = {"peak_s": -1.0}
     for sp in speeds_hz:
         f = frequency_grid(ax, sp)
-        k, lv, fg = _loop_parts(ax, plant_c, c1, f, sp)
+        k, h, a = _loop_ha(ax, plant_c, c1, f, sp)
         s1 = 1 / (1 + k)
-        s = s1 * (1 - lv) / (1 - lv * (1 - fg))      # Eq. 19 with D = L/(1-L) cleared
+        s = s1 * h / (h + k / (1 + k) * a)           # Eq. 19 with D = L/(1-L) cleared
         i = int(np.argmax(np.abs(s)))
         if abs(s[i]) > best["peak_s"]:
             j = int(np.argmax(np.abs(s1)))
@@ -196,10 +204,9 @@ def robust_check(ax: AxisResonator, plant_c, c1, speeds_hz: Sequence[float],
     worst = (-1.0, math.nan, math.nan)
     for sp in speeds_hz:
         f = frequency_grid(ax, sp)
-        k, lv, fg = _loop_parts(ax, plant_c, c1, f, sp)
-        fv = ax.f(f, sp)
-        num = k * (1 - lv + fv * lv)                  # K (1 + D F) (1 - L)
-        t = num / ((1 - lv) + num)
+        k, h, a = _loop_ha(ax, plant_c, c1, f, sp)
+        num = k * (h + a)                             # K (1 + D F) (1 - L)
+        t = num / (h + num)
         val = np.abs(t) * bound(f)
         i = int(np.argmax(val))
         if val[i] > worst[0]:

@@ -6,6 +6,19 @@ Per axis ``i`` of a decoupled plant (Kang & Tsao 2016 Fig. 5-6)::
 
 with ``u = C1 (e + w)`` (the runner adds ``w`` at C1's input). ``F = z^m F_c`` is ZPEC or
 ZMEC of ``G_i = P_i C1_i / (1 + P_i C1_i)``; the ZPEC ``1/gamma`` follows the measured speed.
+
+With ``gamma = "per-peak"`` (ZPEC, several peaks, ``G`` with unstable zeros) the chain is a
+parallel bank of one-peak resonators, each with its own ZPEC ``gamma_k`` at its own peak, summed
+before the shared ``F_c``::
+
+    e -> sum_k [q_k = z^m L_k/(1 - L_k) e] / gamma_k(speed) -> F_c -> w,
+    C_r = sum_k D_k F_k,  F_k = z^m F_c / gamma_k,  F_k G = 1 at peak k,
+
+instead of one cascaded ``L`` and one ``gamma`` (a scalar ``gamma`` cannot make ``F G = 1`` at
+every peak when ``|B-|^2`` differs between them). This is the parallel form of the internal
+model (a sum of single-frequency internal models, as in the peak-filter banks of Kang & Tsao's
+Refs. [12, 13]); Eq. 9 becomes the small-gain condition on the bank's loop matrix
+(:meth:`AxisResonator.eq9`).
 """
 
 from __future__ import annotations
@@ -18,7 +31,7 @@ import numpy as np
 
 from ..errors import ConfigError, ScenarioError
 from ..sim.program import LoopBuilder, block_components
-from .inversion import InversionDesign, closed_loop_plant, design_zmec, design_zpec
+from .inversion import InversionDesign, closed_loop_plant, design_zmec, design_zpec, zpec_g
 from .resonator import LIFTINGS, Peak, PeakFilter, lift_stages, peaks_from_table
 
 __all__ = [
@@ -28,9 +41,12 @@ __all__ = [
     "split_axes",
     "resonator_plugin",
     "METHODS",
+    "GAMMAS",
 ]
 
 METHODS = ("zpec", "zmec")
+#: ``gamma`` choices of the plug-in: one scalar over the peaks, or one per peak (a bank)
+GAMMAS = ("minimax", "fundamental", "per-peak")
 
 
 @dataclass
@@ -45,12 +61,16 @@ class AxisResonator:
     inversion : InversionDesign
     g_design : control.StateSpace
         Closed loop ``G`` the inversion was designed on.
+    bank : tuple of PeakFilter
+        Empty: one cascaded ``L`` (``peak_filter``) and one ``gamma``. Else the one-peak
+        filters of a parallel bank (``gamma = "per-peak"``), one ``gamma_k`` each.
     """
 
     axis: str
     peak_filter: PeakFilter
     inversion: InversionDesign
     g_design: control.StateSpace
+    bank: tuple[PeakFilter, ...] = ()
 
     @property
     def dt(self) -> float:
@@ -58,19 +78,72 @@ class AxisResonator:
         return self.peak_filter.dt
 
     def f(self, f_hz, speed_hz: float) -> np.ndarray:
-        """Non-causal inversion ``F(e^jw)`` (preview and ``1/gamma`` included)."""
+        """Non-causal inversion ``F(e^jw)`` (preview and ``1/gamma`` included).
+
+        For a bank, ``F_c z^m`` with ``gamma = 1`` (see :meth:`f_bank` for each ``F_k``).
+        """
+        if self.bank:
+            f = np.atleast_1d(np.asarray(f_hz, float))
+            z = np.exp(2j * np.pi * f * self.dt)
+            return self.inversion.causal_response(f) * z ** self.inversion.preview
         return self.inversion.response(f_hz, speed_hz)
+
+    def gammas(self, speed_hz: float) -> np.ndarray:
+        """Per-peak ``gamma_k = |B-(e^{j w_k})|^2`` of a bank at a speed [Hz]."""
+        w = [2 * np.pi * pf.peaks[0].freq_hz(speed_hz) * self.dt for pf in self.bank]
+        return zpec_g(self.inversion.unstable_zeros, np.asarray(w, float))
+
+    def f_bank(self, f_hz, speed_hz: float) -> list[np.ndarray]:
+        """``F_k = z^m F_c / gamma_k`` of each bank member on a grid [Hz]."""
+        f0 = self.f(f_hz, speed_hz)
+        return [f0 / gk for gk in self.gammas(speed_hz)]
+
+    def parts(self, f_hz, speed_hz: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(h, a)`` with ``C_r = D F = a / h``, finite at the peaks.
+
+        One chain: ``h = 1 - L``, ``a = F L``. A bank: ``h = prod_k (1 - L_k)``,
+        ``a = sum_k F_k L_k prod_{j != k} (1 - L_j)``.
+        """
+        if not self.bank:
+            lv = self.peak_filter.l(f_hz, speed_hz)
+            return 1 - lv, self.f(f_hz, speed_hz) * lv
+        ls = [pf.l(f_hz, speed_hz) for pf in self.bank]
+        hs = [1 - lv for lv in ls]
+        h = np.prod(hs, axis=0)
+        a = np.zeros_like(h)
+        for k, (fk, lk) in enumerate(zip(self.f_bank(f_hz, speed_hz), ls, strict=True)):
+            others = np.prod([hj for j, hj in enumerate(hs) if j != k], axis=0) \
+                if len(hs) > 1 else 1.0
+            a = a + fk * lk * others
+        return h, a
+
+    def eq9(self, f_hz, speed_hz: float, g_resp) -> np.ndarray:
+        """Small-gain quantity ``|1 - h - G a|`` on a grid (:meth:`parts`): must stay < 1.
+
+        The closed loop's return difference is ``1 + G C_r = (h + G a) / h``, and
+        ``h + G a = 1 - Lambda`` with ``Lambda = 1 - h - G a`` stable; ``|Lambda| < 1`` on the
+        unit circle keeps the zeros of ``1 - Lambda`` inside it. One chain:
+        ``Lambda = L (1 - F G)``, Kang & Tsao (2016) Eq. 9. A bank:
+        ``Lambda = 1 - prod_k (1 - L_k) - G sum_k F_k L_k prod_{j != k} (1 - L_j)``.
+        """
+        h, a = self.parts(f_hz, speed_hz)
+        return np.abs(1 - h - np.asarray(g_resp) * a)
 
     def cr(self, f_hz, speed_hz: float) -> np.ndarray:
         """Plug-in ``C_r = D F`` (Eq. 3) on a grid [Hz] at a speed [Hz]."""
-        return self.peak_filter.d(f_hz, speed_hz) * self.f(f_hz, speed_hz)
+        h, a = self.parts(f_hz, speed_hz)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return a / h
 
     def report(self) -> dict:
         """JSON-able design summary."""
-        return {"axis": self.axis, "stages": list(self.peak_filter.stages),
-                "peaks": [{"order": p.order, "fixed_hz": p.fixed_hz, "rho": p.rho,
-                           "beta": p.beta} for p in self.peak_filter.peaks],
-                **self.inversion.report()}
+        out = {"axis": self.axis, "stages": list(self.peak_filter.stages),
+               "peaks": [{"order": p.order, "fixed_hz": p.fixed_hz, "rho": p.rho,
+                          "beta": p.beta} for p in self.peak_filter.peaks],
+               **self.inversion.report()}
+        if self.bank:
+            out["gamma_mode"] = "per-peak"
+        return out
 
 
 def design_axis_resonator(g, peaks: Sequence[Peak], *, method: str = "zpec",
@@ -88,8 +161,10 @@ def design_axis_resonator(g, peaks: Sequence[Peak], *, method: str = "zpec",
     method : {"zpec", "zmec"}
     lifting : {"eq18", "upsampled", "cascade"}
         How ``L`` absorbs the preview (:mod:`.resonator`).
-    gamma : {"minimax", "fundamental"}
-        ZPEC scaling over the peaks.
+    gamma : {"minimax", "fundamental", "per-peak"}
+        ZPEC scaling over the peaks; ``"per-peak"`` builds a parallel bank of one-peak
+        resonators, each with its own ``gamma_k`` (``F_k G = 1`` at every peak), when there
+        are several peaks and ``G`` has unstable zeros (else it is the one chain).
     speed_hz : float, optional
         Design speed [Hz] of the ZMEC all-pass (required for ZMEC).
     allpass_r : float
@@ -117,11 +192,15 @@ def design_axis_resonator(g, peaks: Sequence[Peak], *, method: str = "zpec",
     """
     if method not in METHODS:
         raise ConfigError("method", method, f"one of {METHODS}")
+    if gamma not in GAMMAS:
+        raise ConfigError("gamma", gamma, f"one of {GAMMAS}")
+    if gamma == "per-peak" and method != "zpec":
+        raise ConfigError("gamma", gamma, '"per-peak" only with method = "zpec"')
     orders = [p.order for p in peaks]
     fixed = [p.fixed_hz for p in peaks]
     if method == "zpec":
-        inv = design_zpec(g, orders, gamma=gamma, notch=notch, cancel_tol=cancel_tol,
-                          fixed_hz=fixed)
+        inv = design_zpec(g, orders, gamma="fundamental" if gamma == "per-peak" else gamma,
+                          notch=notch, cancel_tol=cancel_tol, fixed_hz=fixed)
     else:
         if speed_hz is None:
             raise ConfigError("speed_hz", None, "a design speed [Hz] for ZMEC")
@@ -135,8 +214,12 @@ def design_axis_resonator(g, peaks: Sequence[Peak], *, method: str = "zpec",
         if inv.zpk is not None:
             zz, pp, kk = inv.zpk
             inv.zpk = (zz, np.concatenate([pp, [0.0]]), kk)
-    pf = PeakFilter(tuple(peaks), inv.dt, tuple(lift_stages(inv.preview, lifting)))
-    return AxisResonator(axis, pf, inv, control.ss(g))
+    stages = tuple(lift_stages(inv.preview, lifting))
+    pf = PeakFilter(tuple(peaks), inv.dt, stages)
+    bank: tuple[PeakFilter, ...] = ()
+    if gamma == "per-peak" and len(peaks) > 1 and len(inv.unstable_zeros):
+        bank = tuple(PeakFilter((p,), inv.dt, stages) for p in peaks)
+    return AxisResonator(axis, pf, inv, control.ss(g), bank)
 
 
 def add_resonator_blocks(b: LoopBuilder, axes: Sequence[AxisResonator | None], name: str,
@@ -155,6 +238,21 @@ def add_resonator_blocks(b: LoopBuilder, axes: Sequence[AxisResonator | None], n
             continue
         pf, inv = ax.peak_filter, ax.inversion
         q = f"{name}_q{i}"
+        if ax.bank:
+            # parallel bank: one-peak resonator and its own gamma_k per peak, summed
+            terms = []
+            for k, pk in enumerate(ax.bank):
+                p0 = pk.peaks[0]
+                qk, gk = f"{name}_q{i}_{k}", f"{name}_g{i}_{k}"
+                b.resonator(f"{name}_R{i}_{k}", f"{u}[{i}]", qk, [p0.order], [p0.rho],
+                            [p0.beta], pk.stages, [p0.fixed_hz], t_on_s)
+                b.zpec_gain(f"{name}_gamma{i}_{k}", qk, gk, [p0.order], inv.unstable_zeros,
+                            "fundamental", [p0.fixed_hz])
+                terms.append((gk, 1.0))
+            b.sum(q, terms)
+            b.tv_sos(f"{name}_F{i}", q, wi, [{"kind": "fixed", "sos": row} for row in inv.sos()])
+            outs.append(wi)
+            continue
         b.resonator(f"{name}_R{i}", f"{u}[{i}]", q, [p.order for p in pf.peaks],
                     [p.rho for p in pf.peaks], [p.beta for p in pf.peaks], pf.stages,
                     [p.fixed_hz for p in pf.peaks], t_on_s)
@@ -222,7 +320,8 @@ def resonator_plugin(b: LoopBuilder, table: dict, fld: str, ctx) -> str:
     Keys (all optional): ``orders`` (speed multiples, default ``[1]``), ``rho``, ``beta``
     (number or one per peak) or ``[[plugin.peak]]`` tables (``order`` / ``freq_hz``, ``rho``,
     ``beta``); ``method = "zpec" | "zmec"``; ``lifting = "eq18" | "upsampled" | "cascade"``;
-    ``gamma = "minimax" | "fundamental"``; ``speed_hz`` (ZMEC design speed, default the
+    ``gamma = "minimax" | "fundamental" | "per-peak"`` (one ``gamma_k`` per peak: a parallel
+    bank of one-peak resonators); ``speed_hz`` (ZMEC design speed, default the
     profile's first speed); ``allpass_r``; ``notch = {freq_hz, q, axes}`` (a notch in series
     with F, on the listed axes, default all); ``axes`` (axes that get a plug-in, default all);
     ``design_plant`` (a plant preset name: design ``F`` on that model instead of the
@@ -250,7 +349,7 @@ def resonator_plugin(b: LoopBuilder, table: dict, fld: str, ctx) -> str:
         raise ScenarioError(exc.field, exc.value, exc.allowed) from None
     method = _str_choice(table, "method", "zpec", METHODS, fld)
     lifting = _str_choice(table, "lifting", "eq18", LIFTINGS, fld)
-    gamma = _str_choice(table, "gamma", "minimax", ("minimax", "fundamental"), fld)
+    gamma = _str_choice(table, "gamma", "minimax", GAMMAS, fld)
     plant = ctx.plant
     names = list(plant.outputs)
     axes = table.get("axes", names)
