@@ -158,6 +158,16 @@ def main() -> None:
     run_bare()
     t_bare = _best(run_bare, args.repeats)
 
+    # the same loop with gamma = "per-peak" (a bank of one-peak resonators on the Y axes)
+    bank = build_loop(load_scenario(text.replace('gamma = "minimax"', 'gamma = "per-peak"')))
+
+    def run_bank():
+        return simulate(bank.program, n, exo={k: v[:n] for k, v in bank.exo.items()},
+                        speed_hz=bank.speed_hz[:n], theta_rad=bank.theta_rad[:n], record=rec)
+
+    run_bank()
+    t_bank = _best(run_bank, args.repeats)
+
     ns = int(round(args.slow_seconds / dt))
     # the short span runs a fast speed ramp (200 -> 150 Hz) so that the time-varying
     # coefficients of both paths change every tick; amblab is rerun on the same span
@@ -183,6 +193,7 @@ def main() -> None:
     per = t_amb / seconds
     for name, sec, wall in (("amblab engine (numba kernel)", seconds, t_amb),
                             ("amblab, same loop without the plug-in", seconds, t_bare),
+                            ('amblab, gamma = "per-peak" (bank on Y)', seconds, t_bank),
                             ("python-control NonlinearIOSystem per block", ns * dt, t_pc)):
         print(f"{name:50s} {sec:7.3f} {wall:9.4f} {1e3 * wall / sec:10.3f} "
               f"{wall / sec / per:10.1f}")
