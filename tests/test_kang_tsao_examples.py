@@ -30,56 +30,39 @@ def constant_clean():
     return amblab.run(_noise_free(example_text("kang-tsao-2016-constant")))
 
 
-def _short_holds(text: str) -> str:
-    """The varying example at the paper's ramp rates with shorter holds and ``y`` recorded.
-
-    The example follows the reconstructed Fig. 13 (41 s; ramps of -10 Hz/s and +4.94 Hz/s);
-    here the same two ramps (10 s each, the same rates) are kept and the holds are cut to
-    0.5 s (200 Hz), 1 s (100 Hz) and 1.5 s (149.4 Hz), 23 s in all, with windows over each
-    segment.
-    """
-    head, rest = text.split("[[speed.segment]]", 1)
-    tail = rest[rest.index("# 1x unbalance"):]
-    segs = "".join(f"[[speed.segment]]\n{seg}\n\n" for seg in (
-        "hold_s = 0.5", "ramp_s = 10.0\nto_hz = 100.0", "hold_s = 1.0",
-        "ramp_s = 10.0\nto_hz = 149.4", "hold_s = 1.5"))
-    text = head + segs + tail
-    text = text.replace("duration_s = 41.0", "duration_s = 23.0").replace(
-        'record = ["ym"]', 'record = ["ym", "y"]')
+def _segment_windows(text: str) -> str:
+    """The varying example with one analysis window per segment of its profile."""
     a, b = text.index("[[analysis.window]]"), text.index("[[variant]]")
     wins = "".join(f'[[analysis.window]]\nname = "{n}"\nstart_s = {t0}\nend_s = {t1}\n\n'
                    for n, t0, t1 in WINDOWS)
     return text[:a] + wins + text[b:]
 
 
-# (name, start [s], end [s]) of the shortened profile: the plug-in is connected at t = 0
-WINDOWS = [("whole run", 0.2, 23.0), ("hold 200 Hz", 0.25, 0.5), ("ramp to 100 Hz", 0.5, 10.5),
-           ("hold 100 Hz", 10.5, 11.5), ("ramp to 149.4 Hz", 11.5, 21.5),
-           ("hold 149.4 Hz", 22.0, 23.0)]
+# (name, start [s], end [s]) of the example's profile: the plug-in is connected at t = 0
+WINDOWS = [("whole run", 0.2, 28.0), ("hold 200 Hz", 0.25, 1.0), ("ramp to 100 Hz", 1.0, 11.0),
+           ("hold 100 Hz", 11.0, 13.0), ("ramp to 149.4 Hz", 13.0, 23.0),
+           ("hold 149.4 Hz", 23.5, 28.0)]
 
 
-def test_the_example_follows_the_paper_time_scale():
-    # Fig. 15's window 36-41 s lies in the 149.4 Hz hold; ramps of -10 Hz/s and +4.94 Hz/s
+def test_the_example_ramps_at_the_papers_rates():
+    # Fig. 13 reconstructed (see the example): 10 s ramps 200 -> 100 Hz and 100 -> 149.4 Hz,
+    # and a 149.4 Hz hold at least as long as Fig. 15's 5 s window (36-41 s)
     from amblab.scenario import load_scenario
 
     scn = load_scenario(example_text("kang-tsao-2016-varying"))
-    short = load_scenario(_short_holds(example_text("kang-tsao-2016-varying")))
-    for t_s in (36.0, 38.5, 41.0):   # Fig. 15
-        assert float(scn.speed.speed_hz(t_s)) == pytest.approx(149.4, abs=1e-9)
-    for s, t_s, want in ((scn, 2.5, 200.0), (scn, 10.0, 150.0), (scn, 20.0, 100.0),
-                         (scn, 30.0, 124.7), (short, 5.5, 150.0), (short, 16.5, 124.7),
-                         (short, 22.5, 149.4)):
-        assert float(s.speed.speed_hz(t_s)) == pytest.approx(want, abs=1e-9), (t_s, want)
+    for t_s, want in ((0.5, 200.0), (1.0, 200.0), (6.0, 150.0), (11.0, 100.0), (12.0, 100.0),
+                      (18.0, 124.7), (23.0, 149.4), (28.0, 149.4)):
+        assert float(scn.speed.speed_hz(t_s)) == pytest.approx(want, abs=1e-9), (t_s, want)
 
 
 @pytest.fixture(scope="module")
 def varying():
-    return amblab.run(_short_holds(example_text("kang-tsao-2016-varying")))
+    return amblab.run(_segment_windows(example_text("kang-tsao-2016-varying")))
 
 
 @pytest.fixture(scope="module")
 def varying_clean():
-    return amblab.run(_noise_free(_short_holds(example_text("kang-tsao-2016-varying"))))
+    return amblab.run(_noise_free(_segment_windows(example_text("kang-tsao-2016-varying"))))
 
 
 def _db(res, window, run, order):
@@ -133,7 +116,7 @@ def test_three_peaks_reach_levitate_only_and_stay_in_zone_a(constant, varying):
         assert rms["3-peak ZPEC"][ax] < 1.10 * rms["levitate only"][ax]
         assert rms["3-peak ZPEC per-peak"][ax] < 1.10 * rms["levitate only"][ax]
         assert rms["LQGi only"][ax] > 5 * rms["levitate only"][ax]
-    # Table 3: over the whole varying run (at the paper's ramp rates) and over each segment
+    # Table 3: over the whole varying run (the paper's ramp rates) and over each segment
     for window, *_ in WINDOWS:
         rms = varying.tables["comparison"]["rms"][window]["ym"]
         for run in ("three-peak", "three-peak with notch"):
