@@ -94,6 +94,11 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
     nb_ = ops.shape[0]
     nexo = exo_idx.shape[0]
     nrec = rec_idx.shape[0]
+    # Kang & Tsao blocks (resonator, zpec_gain): the last cos(2 pi f_meas dt n) computed, shared
+    # by every such block of a tick (one cos per tick for a bank of one-peak resonators)
+    kt_spd = math.nan
+    kt_nl = -1
+    kt_c1 = 0.0
     for k in range(k0, k1):
         sig[SIG_T] = t_base + k * dt
         sig[SIG_SPEED] = speed[k]
@@ -232,7 +237,13 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                         kmax = ipar[q0 + 3 + nst]
                         if kmax > 0:
                             # integer orders: cos(k w) by the Chebyshev recurrence, one cos
-                            c1 = math.cos(TWO_PI * spd * dt * nl)
+                            if spd == kt_spd and nl == kt_nl:
+                                c1 = kt_c1
+                            else:
+                                c1 = math.cos(TWO_PI * spd * dt * nl)
+                                kt_spd = spd
+                                kt_nl = nl
+                                kt_c1 = c1
                             tkm1 = 1.0
                             tk = c1
                             for kk in range(1, kmax + 1):
@@ -279,7 +290,15 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                 gmax = -1e300
                 g0 = 1.0
                 kmax = ipar[q0 + 3]
-                c1 = math.cos(TWO_PI * spd * dt) if kmax > 0 else 0.0
+                c1 = 0.0
+                if kmax > 0:
+                    if spd == kt_spd and kt_nl == 1:
+                        c1 = kt_c1
+                    else:
+                        c1 = math.cos(TWO_PI * spd * dt * 1)
+                        kt_spd = spd
+                        kt_nl = 1
+                        kt_c1 = c1
                 for pk in range(npk):
                     w = TWO_PI * (par[p0 + pk] * spd + par[p0 + npk + pk]) * dt
                     if kmax > 0:
