@@ -30,14 +30,39 @@ def constant_clean():
     return amblab.run(_noise_free(example_text("kang-tsao-2016-constant")))
 
 
+def _segment_windows(text: str) -> str:
+    """The varying example with one analysis window per segment of its profile."""
+    a, b = text.index("[[analysis.window]]"), text.index("[[variant]]")
+    wins = "".join(f'[[analysis.window]]\nname = "{n}"\nstart_s = {t0}\nend_s = {t1}\n\n'
+                   for n, t0, t1 in WINDOWS)
+    return text[:a] + wins + text[b:]
+
+
+# (name, start [s], end [s]) of the example's profile: the plug-in is connected at t = 0
+WINDOWS = [("whole run", 0.2, 28.0), ("hold 200 Hz", 0.25, 1.0), ("ramp to 100 Hz", 1.0, 11.0),
+           ("hold 100 Hz", 11.0, 13.0), ("ramp to 149.4 Hz", 13.0, 23.0),
+           ("hold 149.4 Hz", 23.5, 28.0)]
+
+
+def test_the_example_ramps_at_the_papers_rates():
+    # Fig. 13 reconstructed (see the example): 10 s ramps 200 -> 100 Hz and 100 -> 149.4 Hz,
+    # and a 149.4 Hz hold at least as long as Fig. 15's 5 s window (36-41 s)
+    from amblab.scenario import load_scenario
+
+    scn = load_scenario(example_text("kang-tsao-2016-varying"))
+    for t_s, want in ((0.5, 200.0), (1.0, 200.0), (6.0, 150.0), (11.0, 100.0), (12.0, 100.0),
+                      (18.0, 124.7), (23.0, 149.4), (28.0, 149.4)):
+        assert float(scn.speed.speed_hz(t_s)) == pytest.approx(want, abs=1e-9), (t_s, want)
+
+
 @pytest.fixture(scope="module")
 def varying():
-    return amblab.run(example_text("kang-tsao-2016-varying"))
+    return amblab.run(_segment_windows(example_text("kang-tsao-2016-varying")))
 
 
 @pytest.fixture(scope="module")
 def varying_clean():
-    return amblab.run(_noise_free(example_text("kang-tsao-2016-varying")))
+    return amblab.run(_noise_free(_segment_windows(example_text("kang-tsao-2016-varying"))))
 
 
 def _db(res, window, run, order):
@@ -72,18 +97,33 @@ def test_one_peak_converges_within_0_1_s_on_all_axes(constant_clean):
         assert all(conv[ax] is not None and conv[ax] < 0.1 for ax in AXES), (run, conv)
 
 
+def test_three_peaks_with_one_gamma_per_peak_converge_within_0_1_s(constant_clean):
+    # one scalar gamma leaves F G(1x) = 0.42 on YT (slow 1x adaptation); the per-peak bank
+    # gives F_k G = 1 at every peak and brings the three-peak plug-in under the paper's 0.1 s
+    conv = {run: constant_clean.variants[run].tables["convergence_s"]["plugin0"]["ym"]
+            for run in ("3-peak ZPEC", "3-peak ZPEC per-peak")}
+    assert all(conv["3-peak ZPEC per-peak"][ax] < 0.1 for ax in AXES), conv
+    assert conv["3-peak ZPEC"]["YT"] > 0.1, conv             # the scalar gamma's YT lag
+    for order in (1, 2, 3):
+        ref = _db(constant_clean, "steady", "LQGi only", order)
+        got = _db(constant_clean, "steady", "3-peak ZPEC per-peak", order)
+        assert all(ref[ax] - got[ax] >= 60.0 for ax in AXES), (order, ref, got)
+
+
 def test_three_peaks_reach_levitate_only_and_stay_in_zone_a(constant, varying):
     rms = constant.tables["comparison"]["rms"]["steady"]["ym"]
     for ax in AXES:
         assert rms["3-peak ZPEC"][ax] < 1.10 * rms["levitate only"][ax]
+        assert rms["3-peak ZPEC per-peak"][ax] < 1.10 * rms["levitate only"][ax]
         assert rms["LQGi only"][ax] > 5 * rms["levitate only"][ax]
-    for window in ("hold 200 Hz", "hold 149.4 Hz"):
+    # Table 3: over the whole varying run (the paper's ramp rates) and over each segment
+    for window, *_ in WINDOWS:
         rms = varying.tables["comparison"]["rms"][window]["ym"]
         for run in ("three-peak", "three-peak with notch"):
             for ax in AXES:
                 assert rms[run][ax] < 1.10 * rms["levitate only"][ax], (window, run, ax)
-    for res in (constant.variants["3-peak ZPEC"], varying, varying.variants[
-            "three-peak with notch"]):
+    for res in (constant.variants["3-peak ZPEC"], constant.variants["3-peak ZPEC per-peak"],
+                varying, varying.variants["three-peak with notch"]):
         checks = res.meta["plugin_reports"][0]["resonator"]["checks"]
         for ax in AXES:
             assert checks[ax]["sensitivity"]["peak_s"] < 3.0
