@@ -103,12 +103,21 @@ def test_riccati_gains_equal_python_control_dlqr(loop_model):
 
 def test_design_of_the_paper_is_stable_and_its_memories_implement_eq_16(loop_model):
     *_, m = loop_model
-    des = design_angular_rc(m, 20.0, 15, q_e=10.0, h=1.0)
+    des = design_angular_rc(m, 20.0, 15, q_e=10.0, h=1.0, event_model="uniform")
     assert des.spectral_radius < 1
     # the memories + estimator as implemented, one revolution, equal the expanded loop^N
     mono = event_closed_loop(des, des.a, des.b, des.c)
     rho = max(abs(np.linalg.eigvals(mono)))
     assert rho == pytest.approx(des.spectral_radius ** 15, abs=1e-9)
+    # the periodic design (34/33/33 ticks): its memories on the per-phase models, one
+    # revolution, equal the periodic expanded loop's product (closed_loop_period()^5)
+    per = design_angular_rc(m, 20.0, 15, q_e=10.0, h=1.0, event_model="implemented")
+    assert per.event_model == "implemented" and per.intervals == (34, 33, 33)
+    mono = event_closed_loop(per, list(zip(per.phase_a, per.phase_b, strict=True)) * 5,
+                             c=per.c)
+    ref = max(abs(np.linalg.eigvals(np.linalg.matrix_power(per.closed_loop_period(), 5))))
+    assert max(abs(np.linalg.eigvals(mono))) == pytest.approx(ref, abs=1e-9)
+    assert ref == pytest.approx(per.spectral_radius ** 15, abs=1e-12)
     # the 1x mode converges fast: per revolution below 0.5 (-6 dB a revolution or better)
     w = np.linalg.eigvals(des.phi - des.g @ des.f[None, :])
     one_x = w[np.argmin(abs(np.angle(w) - 2 * np.pi / 15))]
@@ -120,7 +129,7 @@ def test_design_of_the_paper_is_stable_and_its_memories_implement_eq_16(loop_mod
 def test_fixed_design_is_unstable_at_low_speed_hence_the_gate(loop_model):
     *_, m = loop_model
     des = design_angular_rc(m, 20.0, 15)
-    per_rev = {s: max(abs(np.linalg.eigvals(des.at_speed(s, m)))) for s in (5.0, 10.0, 25.0)}
+    per_rev = {s: des.radius_per_rev(s, m) for s in (5.0, 10.0, 25.0)}
     assert per_rev[5.0] > 1 > per_rev[10.0] and per_rev[25.0] < 1
 
 
@@ -133,8 +142,10 @@ def _reference_rc(des, e, theta, speed, min_speed, t_on_ticks, hold):
     z = np.zeros(des.a.shape[0])
     held = 0.0
     last = math.floor(theta[0] * n / (2 * np.pi) + 1e-9) - 1
+    q = des.n_phases
     for k in range(len(e)):
-        idx = math.floor(theta[k] * n / (2 * np.pi) + 1e-9)
+        x = theta[k] * n / (2 * np.pi) + 1e-9
+        idx = math.floor(x)
         if abs(speed[k]) < min_speed:
             last = idx
             held = held if hold else 0.0
@@ -156,14 +167,17 @@ def _reference_rc(des, e, theta, speed, min_speed, t_on_ticks, hold):
                 else:   # beta: sums over the other angle positions of the revolution
                     e_old = -sum(v for q, v in e_mem.items() if q != pos)
                     u_old = -sum(v for q, v in u_mem.items() if q != pos)
+                # gain phase: the one whose lag bin holds this event's lag behind its boundary
+                lag_bin = min(q - 1, max(0, math.floor((x - last) * des.ticks_per_event * q)))
+                f, a_z, b_z, l_z = des.phase(des.phase_bins.index(lag_bin) if q > 1 else 0)
                 ay = -(e[k] - e_old)
-                zc = z + des.obs_gain * (ay - des.c.ravel() @ z)
-                acc = des.f_e[0] * e[k] + des.f_x @ zc
+                zc = z + l_z * (ay - des.c.ravel() @ z)
+                acc = f[0] * e[k] + f[des.n_e:] @ zc
                 for i in range(1, des.n_e):
-                    acc += des.f_e[i] * e_mem.get((last - i) % n, 0.0)
+                    acc += f[i] * e_mem.get((last - i) % n, 0.0)
                 held = u_old - acc
                 e_mem[pos], u_mem[pos] = e[k], held
-                z = des.a @ zc + des.b.ravel() * (-acc)
+                z = a_z @ zc + b_z.ravel() * (-acc)
         out[k] = held
     return out
 

@@ -71,14 +71,33 @@ def test_paper_case_n15_at_20hz_kernel_equals_the_event_reconstruction(parts):
     # kernel equals the reconstruction from the design's matrices on that pattern (1e-8);
     # the uniform design model differs only by the quantization of the event times.
     p, c1, m = parts
-    des = design_angular_rc(m, 20.0, 15)
+    des = design_angular_rc(m, 20.0, 15, event_model="uniform")
     assert des.spectral_radius < 1
     mono, _ = monodromy_matrix(_loop(p, c1, des), 20.0, 1.0)
     rec = event_closed_loop(des, implemented_models(m, event_intervals(20.0, 15, DT)),
                             c=np.asarray(m.C))
     assert _rho(mono) == pytest.approx(_rho(rec), abs=1e-8)
     assert _rho(mono) == pytest.approx(des.spectral_radius ** 15, abs=1e-5)
+    assert abs(_rho(mono) - des.spectral_radius ** 15) > 1e-6     # the uniform model's gap
     assert _rho(mono) < 1
+
+
+def test_paper_case_n15_at_20hz_periodic_design_is_the_implemented_loop(parts):
+    # event_model = "implemented": 3 gain sets for the 34/33/33 pattern; the kernel's
+    # monodromy over one revolution (500 ticks, read off the kernel) has the spectral radius
+    # of the design's periodic closed loop: prod_k (Phi_k - G_k F_k), ^(15/3)
+    p, c1, m = parts
+    des = design_angular_rc(m, 20.0, 15, event_model="implemented")
+    assert des.event_model == "implemented" and des.n_phases == 3
+    design_rev = _rho(des.closed_loop_period()) ** 5
+    mono, _ = monodromy_matrix(_loop(p, c1, des), 20.0, 1.0)
+    assert _rho(mono) == pytest.approx(design_rev, abs=1e-8)          # per revolution
+    assert _rho(mono) ** (1 / 500) == pytest.approx(design_rev ** (1 / 500), abs=1e-10)
+    cert = certify(_loop(p, c1, des), [20.0], t_on_s=1.0)
+    assert cert.spectral_radius[0] == pytest.approx(des.spectral_radius ** (15 / 500),
+                                                    abs=1e-10)        # per tick
+    # the independent reconstruction (no kernel, phases from the lag bins) agrees too
+    assert des.radius_per_rev(20.0, m) == pytest.approx(design_rev, abs=1e-10)
 
 
 def test_frozen_block_is_an_input_not_a_mode(parts):
@@ -103,7 +122,7 @@ def test_certify_rejects_the_design_run_below_its_stable_speed(parts):
     with pytest.raises(UnstableDesignError, match="5 Hz"):
         certify(_loop(p, c1, des, min_speed=0.0), [5.0, 20.0], t_on_s=1.0)
     # the same verdict from the event reconstruction, without the kernel
-    assert _rho(des.at_speed(5.0, m)) > 1
+    assert des.radius_per_rev(5.0, m) > 1
 
 
 def test_before_switch_on_the_block_does_not_integrate(parts):
@@ -161,7 +180,7 @@ def test_gain_scheduled_block_is_each_design_at_its_speed_and_interpolates_betwe
 
     p, c1, m = parts
     designs = [design_angular_rc(m, s, 20) for s in (5.0, 10.0, 20.0)]
-    assert _rho(designs[2].at_speed(5.0, m)) > 1
+    assert designs[2].radius_per_rev(5.0, m) > 1
     b = LoopBuilder(DT)
     b.signal("d", 1)
     b.plant("P", p.statespace(), u=["u", "d"], y="y")

@@ -27,6 +27,12 @@ Scenario keys (``[[plugin]] type = "angular_rc"``; the paper's structure is
 ``internal_model``  ``"auto"`` (default), ``"alpha"`` (the paper's ``1 - z^-N``) or ``"no_dc"``
                     (``(1 - z^-N)/(1 - z^-1)``; chosen by ``"auto"`` when the stabilizer has an
                     integrator, which cancels the DC mode of ``1/alpha``)
+``event_model``     ``"uniform"`` (default): one LTI angle-domain model (fractional matrix
+                    power when ``1/(N f dt)`` is not whole); ``"implemented"``: designed on the
+                    event intervals the fixed-rate loop fires (whole ticks, periodic over ``q``
+                    events, periodic Riccati gains, one gain set per event phase: design radius
+                    = the loop's). Equal when the events fall on whole ticks; see
+                    ``design_angular_rc`` for the fall-backs
 
 Below the minimum speed or in reverse rotation (Eq. 6 needs ``omega > 0``) the block does not
 fire: no learning, memories kept and still aligned to the angle (indexing by ``k mod N``). Its
@@ -72,7 +78,7 @@ __all__ = [
 ]
 
 _KEYS = ("n", "speed_hz", "q_e", "h", "q_x", "min_speed_hz", "gated", "observer_ratio",
-         "internal_model", "schedule_hz")
+         "internal_model", "schedule_hz", "event_model")
 
 
 def add_angular_rc(b: LoopBuilder, des, name: str, u: str, y: str, *,
@@ -83,19 +89,31 @@ def add_angular_rc(b: LoopBuilder, des, name: str, u: str, y: str, *,
     ``N``, model size and internal model): gain scheduling, the block interpolates their
     coefficients linearly in the measured speed at each event (clamped at the ends).
     """
-    if isinstance(des, AngularRCDesign):
-        b.angle_rc(name, u, y, f_e=des.f_e, f_x=des.f_x, a_z=des.a, b_z=des.b.ravel(),
-                   c_z=des.c.ravel(), l_z=des.obs_gain, min_speed_hz=min_speed_hz,
-                   t_on_s=t_on_s, gated=gated, dc=des.dc)
-        return
-    ds = list(des)
+    ds = [des] if isinstance(des, AngularRCDesign) else list(des)
     if not ds or any(d.n != ds[0].n or d.dc != ds[0].dc for d in ds):
         raise ConfigError("des", len(ds), "designs with the same N and internal model")
-    b.angle_rc(name, u, y, f_e=[d.f_e for d in ds], f_x=[d.f_x for d in ds],
-               a_z=[d.a for d in ds], b_z=[d.b.ravel() for d in ds],
-               c_z=[d.c.ravel() for d in ds], l_z=[d.obs_gain for d in ds],
-               min_speed_hz=min_speed_hz, t_on_s=t_on_s, gated=gated, dc=ds[0].dc,
-               grid_hz=[d.speed_hz for d in ds])
+    sets = [_block_sets(d) for d in ds]
+    cols = [[st[i] for st in sets] for i in range(6)]
+    if len(ds) == 1:
+        cols = [c_[0] for c_ in cols]
+    b.angle_rc(name, u, y, f_e=cols[0], f_x=cols[1], a_z=cols[2], b_z=cols[3], c_z=cols[4],
+               l_z=cols[5], min_speed_hz=min_speed_hz, t_on_s=t_on_s, gated=gated,
+               dc=ds[0].dc, grid_hz=None if len(ds) == 1 else [d.speed_hz for d in ds],
+               phases=[d.n_phases for d in ds],
+               ticks_per_event=[d.ticks_per_event for d in ds])
+
+
+def _block_sets(d: AngularRCDesign):
+    """Coefficients of a design for the block: one set, or one per lag bin (periodic)."""
+    if d.n_phases == 1:
+        return d.f_e, d.f_x, d.a, d.b.ravel(), d.c.ravel(), d.obs_gain
+    by_bin = sorted(range(d.n_phases), key=lambda k: d.phase_bins[k])
+    if sorted(d.phase_bins) != list(range(d.n_phases)):
+        raise ConfigError("des.phase_bins", d.phase_bins, "one phase per lag bin")
+    ph = [d.phase(k) for k in by_bin]
+    return ([f[: d.n_e] for f, *_ in ph], [f[d.n_e:] for f, *_ in ph],
+            [a for _, a, _, _ in ph], [b_.ravel() for _, _, b_, _ in ph],
+            [d.c.ravel()] * d.n_phases, [l_ for *_, l_ in ph])
 
 
 def _num(table: dict, key: str, fld: str, default, *, positive=True) -> float:
@@ -149,7 +167,8 @@ def angular_rc_plugin(b: LoopBuilder, table: dict, fld: str, ctx: PluginContext)
                                          h=_num(table, "h", fld, 1.0), q_x=q_x,
                                          observer_ratio=_num(table, "observer_ratio", fld,
                                                              1e6),
-                                         internal_model=table.get("internal_model", "auto"))
+                                         internal_model=table.get("internal_model", "auto"),
+                                         event_model=table.get("event_model", "uniform"))
                        for s_ in grid]
             des = designs[0] if len(designs) == 1 else designs
             err = ctx.error if len(axes) == 1 else f"{ctx.error}[{i}]"
@@ -174,6 +193,10 @@ def _report(designs: list, model, min_speed: float, gated: str, speeds) -> dict:
     des = designs[0]
     rep = des.report()
     rep.update(min_speed_hz=min_speed, gated=gated)
+    if model.dt:
+        # the loop as the engine runs it at the design speed (= certify's monodromy)
+        rep["spectral_radius_per_rev_implemented"] = des.radius_per_rev(des.speed_hz, model,
+                                                                        implemented=True)
     if len(designs) > 1:
         rep["schedule_hz"] = [d.speed_hz for d in designs]
         rep["scheduled"] = [d.report() for d in designs]
@@ -183,7 +206,7 @@ def _report(designs: list, model, min_speed: float, gated: str, speeds) -> dict:
     if hi > 0 and hi >= lo:
         grid = sorted({lo, des.speed_hz, hi}) if lo > 0 else sorted({des.speed_hz, hi})
         rep["per_rev_radius_at_hz"] = {
-            f"{s:g}": float(max(abs(np.linalg.eigvals(des.at_speed(s, model))))) for s in grid}
+            f"{s:g}": des.radius_per_rev(s, model) for s in grid}
     return rep
 
 

@@ -241,6 +241,15 @@ class AngularRCDesign:
     dc : bool
         True for the paper's internal model ``1 - z^-N``; False for the DC-free
         ``(1 - z^-N)/(1 - z^-1)`` (then ``f`` has ``N - 1`` error gains).
+    event_model : str
+        ``"uniform"``: one LTI angle-domain model (``a, b``, ``f``, ``obs_gain`` above);
+        ``"implemented"``: the ``q``-periodic model of the event intervals the fixed-rate loop
+        fires (``intervals`` [ticks], mean ``ticks_per_event``), with per-phase arrays
+        ``phase_f`` (q, n_X), ``phase_a`` (q, n_x, n_x), ``phase_b`` (q, n_x, 1),
+        ``phase_l`` (q, n_x), ``phase_phi``, ``phase_g``, ``phase_p`` (periodic Riccati
+        solution) and ``phase_bins`` (lag bin of each phase, see
+        :mod:`amblab.plugins.angular_rc_periodic`); ``a, b, phi, g, f, obs_gain, p`` then hold
+        phase 0. ``event_model_note`` says why a requested periodic model fell back.
     """
 
     n: int
@@ -257,6 +266,18 @@ class AngularRCDesign:
     p: np.ndarray = field(repr=False)
     model: str = "sampled"
     dc: bool = True
+    event_model: str = "uniform"
+    intervals: tuple = ()
+    ticks_per_event: float = 0.0
+    phase_f: np.ndarray | None = field(default=None, repr=False)
+    phase_a: np.ndarray | None = field(default=None, repr=False)
+    phase_b: np.ndarray | None = field(default=None, repr=False)
+    phase_l: np.ndarray | None = field(default=None, repr=False)
+    phase_phi: np.ndarray | None = field(default=None, repr=False)
+    phase_g: np.ndarray | None = field(default=None, repr=False)
+    phase_p: np.ndarray | None = field(default=None, repr=False)
+    phase_bins: tuple = ()
+    event_model_note: str = ""
 
     @property
     def n_e(self) -> int:
@@ -274,21 +295,87 @@ class AngularRCDesign:
         return self.f[self.n_e :]
 
     @property
+    def n_phases(self) -> int:
+        """Number of event phases ``q`` of the design model (1 for the uniform model)."""
+        return 1 if self.phase_f is None else len(self.phase_f)
+
+    def phase(self, k: int):
+        """``(f, a, b, l)`` of event phase ``k`` (gains, model over its interval, estimator)."""
+        if self.phase_f is None:
+            return self.f, self.a, self.b, self.obs_gain
+        k = k % self.n_phases
+        return self.phase_f[k], self.phase_a[k], self.phase_b[k], self.phase_l[k]
+
+    def closed_loop_period(self) -> np.ndarray:
+        """Expanded closed loop over one pattern period: ``prod_k (Phi_k - G_k F_k)``."""
+        if self.phase_f is None:
+            return self.phi - self.g @ self.f[None, :]
+        m = np.eye(self.phi.shape[0])
+        for k in range(self.n_phases):
+            m = (self.phase_phi[k] - self.phase_g[k] @ self.phase_f[k][None, :]) @ m
+        return m
+
+    @property
     def spectral_radius(self) -> float:
-        """Spectral radius of the expanded closed loop ``Phi - G F`` (per ``2 pi / N``)."""
-        return float(max(abs(np.linalg.eigvals(self.phi - self.g @ self.f[None, :]))))
+        """Spectral radius of the expanded closed loop, per event ``2 pi / N``.
+
+        Uniform model: of ``Phi - G F``; periodic model: ``rho(closed_loop_period())^(1/q)``
+        (so ``spectral_radius ** N`` is per revolution in both cases).
+        """
+        rho = float(max(abs(np.linalg.eigvals(self.closed_loop_period()))))
+        return rho ** (1.0 / self.n_phases)
 
     @property
     def observer_radius(self) -> float:
-        """Spectral radius of the estimator error dynamics ``(I - L C) A``."""
+        """Spectral radius of the estimator error dynamics ``(I - L C) A`` (per event)."""
         nx = self.a.shape[0]
-        lc = np.outer(self.obs_gain, self.c)
-        return float(max(abs(np.linalg.eigvals((np.eye(nx) - lc) @ self.a))))
+        m = np.eye(nx)
+        for k in range(self.n_phases):
+            _, a, _, l_k = self.phase(k)
+            m = a @ (np.eye(nx) - np.outer(l_k, self.c)) @ m
+        return float(max(abs(np.linalg.eigvals(m)))) ** (1.0 / self.n_phases)
 
     def at_speed(self, speed_hz: float, model: control.StateSpace) -> np.ndarray:
-        """Expanded closed loop of these gains on the plant sampled at another speed."""
+        """Expanded closed loop of these gains on the plant sampled at another speed.
+
+        Uniform designs only (the uniform angle-domain model at that speed, one revolution);
+        for either kind :meth:`radius_per_rev` gives the per-revolution radius.
+        """
+        if self.phase_f is not None:
+            raise ConfigError("event_model", self.event_model,
+                              '"uniform" (use radius_per_rev for a periodic design)')
         a, b, c = angle_domain_model(model, speed_hz, self.n)
         return event_closed_loop(self, a, b, c)
+
+    def radius_per_rev(self, speed_hz: float, model: control.StateSpace,
+                       implemented: bool | None = None) -> float:
+        """Per-revolution spectral radius of the controller on the plant at a frozen speed.
+
+        ``implemented=False`` (default for a uniform design): ``rho(at_speed)``, the uniform
+        model. ``True`` (default for a periodic design; needs a one-tick ``model``): the
+        controller as the engine runs it (events at the ticks it fires them, gain phase from
+        the lag bin with the design's ``r`` and ``q``), rebuilt without the kernel over the
+        event pattern's period (``R`` revolutions,
+        :func:`amblab.sim.certify.event_period_ticks`): ``rho^(1/R)``.
+        """
+        if implemented is None:
+            implemented = self.phase_f is not None
+        if not implemented:
+            return float(max(abs(np.linalg.eigvals(self.at_speed(speed_hz, model)))))
+        if not model.dt:
+            raise ConfigError("model", "continuous", "a one-tick discrete model (dt > 0)")
+        from ..sim.certify import event_period_ticks
+        from .angular_rc_periodic import kernel_events
+
+        dt = float(model.dt)
+        ticks, _ = event_period_ticks(speed_hz, dt)
+        iv, bins = kernel_events(speed_hz, self.n, dt, ticks, self.ticks_per_event,
+                                 self.n_phases)
+        ph = {b: k for k, b in enumerate(self.phase_bins)} if self.phase_bins else {0: 0}
+        mono = event_closed_loop(self, implemented_models(model, iv), c=np.asarray(model.C),
+                                 phases=[ph[b] for b in bins])
+        revs = ticks * dt * speed_hz
+        return float(max(abs(np.linalg.eigvals(mono)))) ** (1.0 / revs)
 
     def report(self) -> dict:
         """JSON-able summary (for ``summary.json``)."""
@@ -298,13 +385,22 @@ class AngularRCDesign:
                 "spectral_radius_expanded": self.spectral_radius,
                 "spectral_radius_per_rev": self.spectral_radius ** self.n,
                 "observer_radius": self.observer_radius,
-                "f_e": self.f_e.tolist(), "f_x": self.f_x.tolist()}
+                "f_e": self.f_e.tolist(), "f_x": self.f_x.tolist(),
+                "event_model": self.event_model,
+                **({"event_model_note": self.event_model_note} if self.event_model_note
+                   else {}),
+                **({"intervals_ticks": list(self.intervals),
+                    "ticks_per_event": self.ticks_per_event,
+                    "phase_f_e": [f[: self.n_e].tolist() for f in self.phase_f],
+                    "phase_f_x": [f[self.n_e:].tolist() for f in self.phase_f]}
+                   if self.phase_f is not None else {})}
 
 
 def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
                       q_e: float = 10.0, h: float = 1.0, q_x=None, q=None,
                       observer_ratio: float = 1e6, model_label: str | None = None,
-                      internal_model: str = "auto") -> AngularRCDesign:
+                      internal_model: str = "auto",
+                      event_model: str = "uniform") -> AngularRCDesign:
     """Design the controller of Okada et al. (Eq. 6-20) at a design speed.
 
     Parameters
@@ -333,6 +429,18 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
         ``"alpha"``: the paper's ``1 - z^-N``; ``"no_dc"``: ``(1 - z^-N)/(1 - z^-1)``, for a
         stabilizer with an integrator (zero DC gain from ``u_r`` to ``y``, which makes the DC
         mode of ``1/alpha`` uncontrollable); ``"auto"``: ``"no_dc"`` exactly then.
+    event_model : {"uniform", "implemented"}
+        ``"uniform"`` (default): the LTI angle-domain model (a fractional matrix power when
+        ``1/(N f dt)`` is not whole; its radius then differs from the loop's as implemented
+        by the quantization of the event times, 2.6e-6 per revolution at N = 15, 20 Hz,
+        10 kHz). ``"implemented"``: the events as the
+        fixed-rate loop fires them (intervals of whole ticks repeating every ``q`` events,
+        :func:`~amblab.plugins.angular_rc_periodic.event_pattern`), a ``q``-periodic
+        expanded system and periodic Riccati gains; identical to ``"uniform"`` when the
+        events fall on whole ticks (``q = 1``). It falls back to ``"uniform"`` (reason in
+        ``event_model_note``) for a continuous model, for the DC-free internal model (its
+        sum over a revolution only closes for equal intervals) and when ``q`` does not divide
+        ``N`` (a revolution not a whole number of ticks: ``alpha x`` does not close).
 
     Returns
     -------
@@ -378,15 +486,70 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
                 np.min(np.linalg.eigvalsh(qm)) < -1e-12:
             raise ConfigError("q", qm.shape, f"a symmetric positive semi-definite "
                               f"({m_e + nx}, {m_e + nx}) matrix")
+    if event_model not in ("implemented", "uniform"):
+        raise ConfigError("event_model", event_model, '"implemented" or "uniform"')
     f, p = riccati_gains(phi, g, qm, h)
     l_gain = observer_gain(a, c, observer_ratio).ravel()
     des = AngularRCDesign(n, float(speed_hz), a, b, c, phi, g, qm, float(h), f.ravel(),
                           l_gain, p, model_label or ("sampled" if model.dt else "continuous"),
                           with_dc)
+    if event_model == "implemented":
+        _make_periodic(des, model, qm, observer_ratio)
     if des.spectral_radius >= 1:
         raise UnstableDesignError(f"expanded closed loop (Eq. 16-18) has spectral radius "
                                   f"{des.spectral_radius:.6f} >= 1")
     return des
+
+
+def _make_periodic(des: AngularRCDesign, model: control.StateSpace, qm: np.ndarray,
+                   observer_ratio: float) -> None:
+    """Turn a uniform design into the periodic one of the implemented events (in place)."""
+    from .angular_rc_periodic import (
+        event_pattern,
+        lag_bins,
+        periodic_observer_gains,
+        periodic_riccati_gains,
+    )
+
+    if not model.dt:
+        des.event_model_note = "continuous model: no tick pattern"
+        return
+    iv, r = event_pattern(des.speed_hz, des.n, float(model.dt))
+    if len(iv) == 1:
+        return                      # whole ticks per event: the uniform model is exact
+    if not iv:
+        des.event_model_note = "event pattern too long (> 10000 events)"
+        return
+    q = len(iv)
+    if not des.dc:
+        des.event_model_note = (f"DC-free internal model: its revolution sum closes only for "
+                                f"equal intervals (pattern {iv})")
+        return
+    if des.n % q:
+        des.event_model_note = (f"pattern period {q} events does not divide N = {des.n} "
+                                f"(a revolution is not a whole number of ticks)")
+        return
+    models = implemented_models(model, iv)
+    c = np.asarray(model.C, float)
+    sys_ = [expanded_system(a_k, b_k, c, des.n, dc=True) for a_k, b_k in models]
+    fs, ps = periodic_riccati_gains([s_[0] for s_ in sys_], [s_[1] for s_ in sys_], qm, des.h)
+    nx = des.a.shape[0]
+    sig0 = sla.solve_discrete_are(des.a.T, c.T, np.eye(nx), np.array([[1.0 / observer_ratio]]))
+    ls, _ = periodic_observer_gains([a_k for a_k, _ in models], c, observer_ratio, sig0)
+    des.event_model = "implemented"
+    des.intervals = tuple(iv)
+    des.ticks_per_event = r
+    des.phase_f = np.array([f.ravel() for f in fs])
+    des.phase_a = np.array([a_k for a_k, _ in models])
+    des.phase_b = np.array([b_k for _, b_k in models])
+    des.phase_l = np.array(ls)
+    des.phase_phi = np.array([s_[0] for s_ in sys_])
+    des.phase_g = np.array([s_[1] for s_ in sys_])
+    des.phase_p = np.array(ps)
+    des.phase_bins = tuple(lag_bins(r, q))
+    des.a, des.b, des.phi, des.g = des.phase_a[0], des.phase_b[0], des.phase_phi[0], \
+        des.phase_g[0]
+    des.f, des.obs_gain, des.p = des.phase_f[0], des.phase_l[0], des.phase_p[0]
 
 
 def event_intervals(speed_hz: float, n: int, dt: float) -> list[int]:
@@ -419,7 +582,7 @@ def implemented_models(model: control.StateSpace, intervals: list[int]):
     return out
 
 
-def event_closed_loop(des: AngularRCDesign, a, b=None, c=None) -> np.ndarray:
+def event_closed_loop(des: AngularRCDesign, a, b=None, c=None, phases=None) -> np.ndarray:
     """The controller *as implemented* (memories + estimator) on a plant, per event.
 
     States ``[x (plant), E (N error slots), U (N control slots), z (estimator)]``, built
@@ -434,6 +597,9 @@ def event_closed_loop(des: AngularRCDesign, a, b=None, c=None) -> np.ndarray:
         (:func:`implemented_models`, slots ``0, 1, ...`` mod N).
     c : ndarray
         Output matrix.
+    phases : sequence of int, optional
+        Gain phase of each event (periodic designs; default ``event index mod q``: the first
+        event at the pattern's phase 0).
 
     Returns
     -------
@@ -447,9 +613,11 @@ def event_closed_loop(des: AngularRCDesign, a, b=None, c=None) -> np.ndarray:
     dim = nx + 2 * n + nz
     ix = slice(0, nx)
     mono = np.eye(dim)
-    lc = np.outer(des.obs_gain, des.c)
     for ev_i, (a, b) in enumerate(models):
         s = ev_i % n
+        f_k, a_z, b_z, l_z = des.phase(ev_i if phases is None else phases[ev_i])
+        f_e, f_x = f_k[: des.n_e], f_k[des.n_e:]
+        lc = np.outer(l_z, des.c)
         ev = np.zeros((dim, dim))
         # linear functionals of the current state (row vectors over the full state)
         e_now = np.zeros(dim)
@@ -467,11 +635,11 @@ def event_closed_loop(des: AngularRCDesign, a, b=None, c=None) -> np.ndarray:
             u_old[nx + n + s] = 0.0
         zc = np.zeros((nz, dim))                            # current estimate of alpha x
         zc[:, nx + 2 * n:] = np.eye(nz) - lc
-        zc += np.outer(des.obs_gain, -(e_now - e_old))          # alpha y = -alpha e
-        acc = des.f_e[0] * e_now + des.f_x @ zc
+        zc += np.outer(l_z, -(e_now - e_old))                   # alpha y = -alpha e
+        acc = f_e[0] * e_now + f_x @ zc
         for i in range(1, des.n_e):
             acc = acc.copy()
-            acc[nx + (s - i) % n] += des.f_e[i]
+            acc[nx + (s - i) % n] += f_e[i]
         au = -acc
         u_new = u_old + au
         ev[:] = np.eye(dim)
@@ -480,6 +648,6 @@ def event_closed_loop(des: AngularRCDesign, a, b=None, c=None) -> np.ndarray:
         ev[ix, :] += np.outer(b.ravel(), u_new)
         ev[nx + s, :] = e_now
         ev[nx + n + s, :] = u_new
-        ev[nx + 2 * n:, :] = des.a @ zc + np.outer(des.b.ravel(), au)
+        ev[nx + 2 * n:, :] = a_z @ zc + np.outer(b_z.ravel(), au)
         mono = ev @ mono
     return mono

@@ -41,13 +41,30 @@ def _coeffs(name: str, f_e, f_x, a_z, b_z, c_z, l_z, dc: bool):
 
 
 def angle_rc_data(name: str, f_e, f_x, a_z, b_z, c_z, l_z, min_speed_hz: float,
-                  t_on_s: float, gated: str, dc: bool = True, grid_hz=None) -> dict:
+                  t_on_s: float, gated: str, dc: bool = True, grid_hz=None, phases=None,
+                  ticks_per_event=None) -> dict:
     """Validated coefficients of an angular repetitive-controller block.
 
     ``dc=False`` (DC-free internal model): ``f_e`` has ``N - 1`` gains; stored padded to N.
     ``grid_hz`` (gain scheduling): each coefficient argument is a list with one entry per
     grid speed [Hz]; they are interpolated linearly in the measured speed (clamped).
+    ``phases`` (periodic gains; an int, or one per grid speed): with ``q > 1`` phases the
+    coefficient argument (of that grid speed) is a list of ``q`` sets, set ``b`` used for the
+    events whose lag behind their boundary, ``(x - k) r`` [ticks] with the encoder position
+    ``x`` and the design's ``ticks_per_event`` ``r`` (one per grid speed), lies in bin
+    ``b = floor(delta q)`` (clamped to ``0 .. q - 1``).
     """
+    ng_ = 1 if grid_hz is None else len(grid_hz)
+    ph = [1] * ng_ if phases is None else ([phases] * ng_ if isinstance(phases, int)
+                                          else list(phases))
+    rr = [0.0] * ng_ if ticks_per_event is None else (
+        [ticks_per_event] * ng_ if isinstance(ticks_per_event, int | float)
+        else list(ticks_per_event))
+    if len(ph) != ng_ or len(rr) != ng_ or any(
+            isinstance(q, bool) or int(q) != q or q < 1 for q in ph) or any(
+            not math.isfinite(r) or (q > 1 and r <= 0) for q, r in zip(ph, rr, strict=True)):
+        raise ConfigError(f"{name}.phases", phases, "integers >= 1 (one per grid speed) with "
+                          "ticks_per_event > 0 where > 1")
     if grid_hz is None:
         grid = [0.0]
         sets = [(f_e, f_x, a_z, b_z, c_z, l_z)]
@@ -60,7 +77,14 @@ def angle_rc_data(name: str, f_e, f_x, a_z, b_z, c_z, l_z, min_speed_hz: float,
         if len(sets) != len(grid):
             raise ConfigError(f"{name}.grid_hz", len(grid), f"{len(sets)} speeds, one per "
                               "coefficient set")
-    blocks = [_coeffs(name, *cs, dc) for cs in sets]
+    blocks = []
+    for q, cs in zip(ph, sets, strict=True):
+        if q == 1:
+            blocks.append(_coeffs(name, *cs, dc))
+            continue
+        if any(len(c_) != q for c_ in cs):
+            raise ConfigError(f"{name}.f_e", "phase sets", f"{q} coefficient sets per argument")
+        blocks.extend(_coeffs(name, *(c_[i] for c_ in cs), dc) for i in range(int(q)))
     n, nz = blocks[0][1], blocks[0][2]
     if any(bl[1] != n or bl[2] != nz for bl in blocks):
         raise ConfigError(f"{name}.f_e", "shape change over the grid", "equal N and n_x")
@@ -71,7 +95,8 @@ def angle_rc_data(name: str, f_e, f_x, a_z, b_z, c_z, l_z, min_speed_hz: float,
     if gated not in ("hold", "zero"):
         raise ConfigError(f"{name}.gated", gated, '"hold" or "zero"')
     return {"grid": np.array(grid), "blocks": np.concatenate([bl[0] for bl in blocks]),
-            "nz": nz, "min_speed": float(min_speed_hz), "t_on": float(t_on_s),
+            "phases": np.array(ph, np.int64), "r": np.array(rr, float), "nz": nz,
+            "min_speed": float(min_speed_hz), "t_on": float(t_on_s),
             "hold": 1.0 if gated == "hold" else 0.0, "N": n, "dc": 1.0 if dc else 0.0}
 
 
@@ -79,9 +104,14 @@ def lower_angle_rc(d: dict, in_idx: np.ndarray, out_idx: np.ndarray):
     """Kernel piece ``(op, feed, in, out, par, ipar, state0)`` of an angle RC block."""
     n = d["N"]
     nz = d["nz"]
-    par = np.concatenate([d["grid"], d["blocks"],
+    ng = len(d["grid"])
+    gsz = n + nz * (nz + 4)
+    ph = d["phases"]
+    # per grid speed: its phase count q_g and the offset of its first set (from the start)
+    off = 2 * ng + gsz * np.concatenate([[0], np.cumsum(ph)[:-1]]).astype(np.int64)
+    par = np.concatenate([d["grid"], d["r"], d["blocks"],
                           [d["min_speed"], d["t_on"], d["hold"], d["dc"]]])
-    ipar = np.array([n, nz, len(d["grid"])], np.int64)
+    ipar = np.concatenate([[n, nz, ng], ph, off]).astype(np.int64)
     st0 = np.concatenate([np.zeros(2 * n + nz + 1), [-1e300]])
     return (K.OP_ANGLE_RC, 1, in_idx, out_idx, par, ipar, st0)
 

@@ -308,8 +308,11 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                 # Okada, Nagai & Karino Eq. 16-18 on rotor-angle events. State layout:
                 # E (N error slots) | U (N control slots) | z (estimate of alpha x, nz) |
                 # held output | last encoder index. Slot s = k mod N of the encoder index k.
-                # Params: grid (ng speeds) | ng blocks [f_e (N), f_x, a_z, b_z, c_z, l_z] |
-                # min_speed, t_on, hold, dc. Gains interpolated in the measured speed.
+                # Params: grid (ng speeds) | r (ng, design ticks per event) | per grid speed
+                # q_g sets [f_e (N), f_x, a_z, b_z, c_z, l_z] | min_speed, t_on, hold, dc.
+                # ipar: N, nz, ng, q_g (ng), offset of grid speed g's first set (ng).
+                # Set of an event: its lag bin floor((x - k) r q) (periodic gains, q > 1);
+                # gains interpolated in the measured speed between grid speeds.
                 npr = ipar[q0]
                 nz = ipar[q0 + 1]
                 ng = ipar[q0 + 2]
@@ -319,8 +322,7 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                 o_cz = o_bz + nz
                 o_lz = o_cz + nz
                 gsz = o_lz + nz
-                blk0 = p0 + ng
-                tail = blk0 + ng * gsz
+                tail = p0 + ipar[q0 + 2 + 2 * ng] + ipar[q0 + 2 + ng] * gsz
                 min_speed = par[tail]
                 t_on = par[tail + 1]
                 hold = par[tail + 2]
@@ -330,7 +332,8 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                 z0 = s0 + 2 * npr
                 held = z0 + nz
                 last = held + 1
-                idx = float(math.floor(sig[SIG_THETA_MEAS] * npr / TWO_PI + 1e-9))
+                xa = sig[SIG_THETA_MEAS] * npr / TWO_PI + 1e-9
+                idx = float(math.floor(xa))
                 if state[last] < -1e299:
                     state[last] = idx - 1.0
                 spd_m = sig[SIG_SPEED_MEAS]
@@ -362,13 +365,22 @@ def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx,
                             while par[p0 + g + 1] < spd_m:
                                 g += 1
                             w = (spd_m - par[p0 + g]) / (par[p0 + g + 1] - par[p0 + g])
-                    ga = blk0 + g * gsz
-                    gb = ga + gsz if ng > 1 else ga
+                    g1 = g + 1 if ng > 1 else g
+                    qa = ipar[q0 + 3 + g]
+                    qb = ipar[q0 + 3 + g1]
                     w1 = 1.0 - w
                     kk = state[last]
                     while kk < idx:
                         kk += 1.0
                         sl = int(kk - npr * math.floor(kk / npr))
+                        ga = p0 + ipar[q0 + 3 + ng + g]
+                        if qa > 1:  # periodic gains: the set of this event's lag bin
+                            bn = int(math.floor((xa - kk) * par[p0 + ng + g] * qa))
+                            ga += min(qa - 1, max(0, bn)) * gsz
+                        gb = p0 + ipar[q0 + 3 + ng + g1]
+                        if qb > 1:
+                            bn = int(math.floor((xa - kk) * par[p0 + ng + g1] * qb))
+                            gb += min(qb - 1, max(0, bn)) * gsz
                         if recording:
                             # before switch-on: record the error memory only (no integration
                             # while the output is off), alpha x = 0 in periodic steady state

@@ -440,7 +440,8 @@ class LoopBuilder:
                                                       "systems": [s for _, s in pairs]}))
     def angle_rc(self, name: str, u: str, y: str, *, f_e, f_x, a_z, b_z, c_z, l_z,
                  min_speed_hz: float, t_on_s: float = 0.0, gated: str = "zero",
-                 dc: bool = True, grid_hz: Sequence[float] | None = None) -> None:
+                 dc: bool = True, grid_hz: Sequence[float] | None = None,
+                 phases=None, ticks_per_event=None) -> None:
         """Angular repetitive controller (Okada et al. Eq. 16-18) on rotor-angle events.
 
         SISO. At each crossing of ``2 pi / N`` (encoder index ``k``, slot ``s = k mod N``):
@@ -456,9 +457,11 @@ class LoopBuilder:
         sum of the error memory and ``U[s]`` the negative sum of the other control slots.
         ``grid_hz``: gain scheduling, every coefficient a list over the grid speeds [Hz],
         interpolated linearly in the measured speed at each event (clamped at the ends).
+        ``phases``, ``ticks_per_event``: periodic gains, one coefficient set per lag bin of
+        the event behind its boundary (see :func:`amblab.sim.angle_blocks.angle_rc_data`).
         """
         d = angle_rc_data(name, f_e, f_x, a_z, b_z, c_z, l_z, min_speed_hz, t_on_s, gated, dc,
-                          grid_hz)
+                          grid_hz, phases, ticks_per_event)
         self._add(BlockSpec("angle_rc", name, [u], y, d))
 
     def delay(self, y: str, u: str, ticks: int) -> None:
