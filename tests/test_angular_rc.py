@@ -182,17 +182,23 @@ def _reference_rc(des, e, theta, speed, min_speed, t_on_ticks, hold):
     return out
 
 
-@pytest.mark.parametrize("speed_hz, n, gated", [(20.0, 15, "hold"), (230.0, 60, "zero")])
-def test_engine_block_matches_an_independent_reference(loop_model, speed_hz, n, gated):
-    # 230 Hz, N = 60: 1.38 events per tick (several crossings in one tick)
+@pytest.mark.parametrize("speed_hz, n, gated, event_model, theta0",
+                         [(20.0, 15, "hold", "uniform", 0.0), (230.0, 60, "zero", "uniform", 0.0),
+                          (20.0, 15, "hold", "implemented", 0.1),
+                          (230.0, 60, "zero", "implemented", 0.0)])
+def test_engine_block_matches_an_independent_reference(loop_model, speed_hz, n, gated,
+                                                       event_model, theta0):
+    # 230 Hz, N = 60: 1.38 events per tick (several crossings in one tick); "implemented":
+    # periodic gains (3 sets), the set of each event from its lag, from a shifted angle
     *_, m = loop_model
-    des = design_angular_rc(m, 20.0, n)
+    des = design_angular_rc(m, 20.0, n, event_model=event_model)
+    assert des.n_phases == (3 if event_model == "implemented" else 1)
     ticks = 3000
     rng = np.random.default_rng(3)
     e = rng.normal(size=ticks)
     speed = np.full(ticks, speed_hz)
     speed[1800:2200] = -3.0                       # a reverse spell: frozen, output held
-    theta = np.cumsum(2 * np.pi * speed * DT) - 2 * np.pi * speed[0] * DT
+    theta = theta0 + np.cumsum(2 * np.pi * speed * DT) - 2 * np.pi * speed[0] * DT
     b = LoopBuilder(DT)
     b.signal("e", 1)
     add_angular_rc(b, des, "R", "e", "w", min_speed_hz=10.0, t_on_s=200 * DT, gated=gated)

@@ -76,7 +76,8 @@ def _angle_states(prog: Program) -> list[tuple[int, int]]:
 
 
 def monodromy_matrix(prog: Program, speed_hz: float, t_s: float,
-                     n_ticks: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+                     n_ticks: int | None = None,
+                     theta0_rad: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """The state-transition matrix over ``n_ticks`` ticks at a frozen speed, from the kernel.
 
     Parameters
@@ -88,6 +89,8 @@ def monodromy_matrix(prog: Program, speed_hz: float, t_s: float,
         Time [s] of the first tick (decides which gates and switch-ons are on).
     n_ticks : int, optional
         Default: :func:`event_period_ticks`.
+    theta0_rad : float
+        Angle [rad] at the first tick (default 0; the angle is ``theta0 + 2 pi f t``).
 
     Returns
     -------
@@ -104,7 +107,7 @@ def monodromy_matrix(prog: Program, speed_hz: float, t_s: float,
     lin = np.array([i for i in range(n) if i not in skip], np.int64)
     k = np.arange(n_ticks)
     speed = np.full(n_ticks, float(speed_hz))
-    theta = 2 * np.pi * float(speed_hz) * dt * k
+    theta = float(theta0_rad) + 2 * np.pi * float(speed_hz) * dt * k
     exo_idx = np.concatenate([prog.index(e) for e in prog.exogenous]).astype(np.int64) \
         if prog.exogenous else np.zeros(0, np.int64)
     exo = np.zeros((n_ticks, len(exo_idx)))
