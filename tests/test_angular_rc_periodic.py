@@ -173,3 +173,28 @@ def test_fall_backs_to_the_uniform_model(parts):
 
     with pytest.raises(ConfigError, match="event_model"):
         design_angular_rc(m, 20.0, 15, event_model="exact")
+
+
+def test_turn_on_example_variant_with_implemented_events():
+    # the okada-turn-on variant: certified radius (per tick) = the design's, and the 1x of y
+    # still falls by > 40 dB 10 revolutions after switch-on
+    import amblab
+    from amblab.scenario import example_text
+
+    txt = example_text("okada-turn-on")
+    base = txt.split("[[variant]]")[0]
+    var = txt[txt.index('[[variant]]\nname = "N = 15, implemented events"'):]
+    var = var[: var.index("event_model")] + 'event_model = "implemented"\n'
+    res = amblab.run(base + var)
+    run = res.variants["N = 15, implemented events"]
+    rep = run.meta["plugin_reports"][0]["angular_rc"]
+    assert rep["event_model"] == "implemented"
+    assert rep["spectral_radius_per_rev"] == pytest.approx(
+        rep["spectral_radius_per_rev_implemented"], abs=1e-10)
+    cert = run.meta["certificate"]
+    assert max(cert["spectral_radius"]) == pytest.approx(rep["spectral_radius_per_rev"] ** (
+        1 / 500), abs=1e-10)
+    db = res.tables["comparison"]["db"]
+    drop = db["after 10 rev"]["y"]["N = 15, implemented events"]["x"]["1"] - \
+        db["before"]["y"]["N = 15, implemented events"]["x"]["1"]
+    assert drop < -40
