@@ -198,3 +198,22 @@ def test_turn_on_example_variant_with_implemented_events():
     drop = db["after 10 rev"]["y"]["N = 15, implemented events"]["x"]["1"] - \
         db["before"]["y"]["N = 15, implemented events"]["x"]["1"]
     assert drop < -40
+
+
+def test_scheduled_periodic_designs_are_each_design_at_its_speed(parts):
+    # N = 15 designs at 20 Hz (34/33/33) and 25 Hz (27/27/26): each grid speed's kernel
+    # monodromy is its own periodic design's radius (sets and lag bins per grid speed)
+    p, c1, m, _ = parts
+    designs = [design_angular_rc(m, s, 15, event_model="implemented") for s in (20.0, 25.0)]
+    assert [d.intervals for d in designs] == [(34, 33, 33), (27, 27, 26)]
+    b = LoopBuilder(DT)
+    b.signal("d", 1)
+    b.plant("P", p.statespace(), u=["u", "d"], y="y")
+    b.sum("e", [("y", -1.0)])
+    b.lti("C1", c1, u="e", y="u_c")
+    add_angular_rc(b, designs, "R", "e", "w", min_speed_hz=5.0)
+    b.sum("u", [("u_c", 1.0), ("w", 1.0)])
+    prog = b.build()
+    for des in designs:
+        mono, _ = monodromy_matrix(prog, des.speed_hz, 1.0)
+        assert _rho(mono) == pytest.approx(_rho(des.closed_loop_period()) ** 5, abs=1e-8)
