@@ -111,7 +111,7 @@ def test_design_of_the_paper_is_stable_and_its_memories_implement_eq_16(loop_mod
     assert rho == pytest.approx(des.spectral_radius ** 15, abs=1e-9)
     # the periodic design (34/33/33 ticks): its memories on the per-phase models, one
     # revolution, equal the periodic expanded loop's product (closed_loop_period()^5)
-    per = design_angular_rc(m, 20.0, 15, q_e=10.0, h=1.0, event_model="implemented")
+    per = design_angular_rc(m, 20.0, 15, q_e=10.0, h=1.0, gains="periodic")
     assert per.event_model == "implemented" and per.intervals == (34, 33, 33)
     mono = event_closed_loop(per, list(zip(per.phase_a, per.phase_b, strict=True)) * 5,
                              c=per.c)
@@ -185,14 +185,15 @@ def _reference_rc(des, e, theta, speed, min_speed, t_on_ticks, hold):
 @pytest.mark.parametrize("speed_hz, n, gated, event_model, theta0",
                          [(20.0, 15, "hold", "uniform", 0.0), (230.0, 60, "zero", "uniform", 0.0),
                           (20.0, 15, "hold", "implemented", 0.1),
-                          (230.0, 60, "zero", "implemented", 0.0)])
+                          (230.0, 60, "zero", "periodic", 0.0)])
 def test_engine_block_matches_an_independent_reference(loop_model, speed_hz, n, gated,
                                                        event_model, theta0):
     # 230 Hz, N = 60: 1.38 events per tick (several crossings in one tick); "implemented":
     # periodic gains (3 sets), the set of each event from its lag, from a shifted angle
     *_, m = loop_model
-    des = design_angular_rc(m, 20.0, n, event_model=event_model)
-    assert des.n_phases == (3 if event_model == "implemented" else 1)
+    kw = {"gains": "periodic"} if event_model == "periodic" else {"event_model": event_model}
+    des = design_angular_rc(m, 20.0, n, **kw)
+    assert des.n_phases == (1 if event_model == "uniform" else 3)
     ticks = 3000
     rng = np.random.default_rng(3)
     e = rng.normal(size=ticks)

@@ -32,7 +32,8 @@ def parts():
     p = single_axis_plant()
     c1 = design_pid_eq4(4000.0, 0.0, 25.0, 2e-4, DT, sensor_gain=1000.0)
     m = stabilized_loop(p.statespace(), c1)
-    return p, c1, m, design_angular_rc(m, 20.0, 15, event_model="implemented")
+    return p, c1, m, design_angular_rc(m, 20.0, 15, event_model="implemented",
+                                       gains="periodic")
 
 
 def _loop(p, c1, des):
@@ -143,6 +144,15 @@ def test_implemented_design_radius_equals_the_kernel_monodromy(parts):
     uni = design_angular_rc(m, 20.0, 15, event_model="uniform")
     mono_u, _ = monodromy_matrix(_loop(p, c1, uni), 20.0, 1.0)
     assert abs(_rho(mono_u) - uni.spectral_radius ** 15) > 1e-6
+    # the default: the uniform LQ gains in every phase, estimator and closed loop per phase
+    fix = design_angular_rc(m, 20.0, 15)
+    assert fix.event_model == "implemented" and fix.gains == "uniform"
+    np.testing.assert_array_equal(fix.phase_f, np.array([uni.f] * 3))
+    fix_rev = _rho(fix.closed_loop_period()) ** 5
+    assert fix_rev == pytest.approx(fix.spectral_radius ** 15, abs=1e-12)
+    mono_f, _ = monodromy_matrix(_loop(p, c1, fix), 20.0, 1.0)
+    assert _rho(mono_f) == pytest.approx(fix_rev, abs=1e-8)
+    assert abs(fix_rev - uni.spectral_radius ** 15) > 1e-7          # a different number
 
 
 @pytest.mark.parametrize("speed_hz", [15.0, 25.0, 12.5])
@@ -167,15 +177,18 @@ def test_fall_backs_to_the_uniform_model(parts):
     d = design_angular_rc(stabilized_loop(p.statespace(), c1i), 20.0, 15,
                           event_model="implemented")
     assert not d.dc and d.event_model == "uniform" and "DC-free" in d.event_model_note
-    rep = design_angular_rc(m, 20.0, 15, event_model="implemented").report()
+    rep = design_angular_rc(m, 20.0, 15).report()
     assert rep["event_model"] == "implemented" and rep["intervals_ticks"] == [34, 33, 33]
+    assert rep["gains"] == "uniform"
     from amblab.errors import ConfigError
 
     with pytest.raises(ConfigError, match="event_model"):
         design_angular_rc(m, 20.0, 15, event_model="exact")
+    with pytest.raises(ConfigError, match="gains"):
+        design_angular_rc(m, 20.0, 15, gains="lifted")
 
 
-def test_turn_on_example_variant_with_implemented_events():
+def test_turn_on_example_variant_with_periodic_gains():
     # the okada-turn-on variant: certified radius (per tick) = the design's, and the 1x of y
     # still falls by > 40 dB 10 revolutions after switch-on
     import amblab
@@ -183,20 +196,20 @@ def test_turn_on_example_variant_with_implemented_events():
 
     txt = example_text("okada-turn-on")
     base = txt.split("[[variant]]")[0]
-    var = txt[txt.index('[[variant]]\nname = "N = 15, implemented events"'):]
-    var = var[: var.index("event_model")] + 'event_model = "implemented"\n'
+    var = txt[txt.index('[[variant]]\nname = "N = 15, periodic gains"'):]
+    var = var[: var.index("gains = ")] + 'gains = "periodic"\n'
     res = amblab.run(base + var)
-    run = res.variants["N = 15, implemented events"]
+    run = res.variants["N = 15, periodic gains"]
     rep = run.meta["plugin_reports"][0]["angular_rc"]
-    assert rep["event_model"] == "implemented"
+    assert rep["event_model"] == "implemented" and rep["gains"] == "periodic"
     assert rep["spectral_radius_per_rev"] == pytest.approx(
         rep["spectral_radius_per_rev_implemented"], abs=1e-10)
     cert = run.meta["certificate"]
     assert max(cert["spectral_radius"]) == pytest.approx(rep["spectral_radius_per_rev"] ** (
         1 / 500), abs=1e-10)
     db = res.tables["comparison"]["db"]
-    drop = db["after 10 rev"]["y"]["N = 15, implemented events"]["x"]["1"] - \
-        db["before"]["y"]["N = 15, implemented events"]["x"]["1"]
+    drop = db["after 10 rev"]["y"]["N = 15, periodic gains"]["x"]["1"] - \
+        db["before"]["y"]["N = 15, periodic gains"]["x"]["1"]
     assert drop < -40
 
 
@@ -204,7 +217,7 @@ def test_scheduled_periodic_designs_are_each_design_at_its_speed(parts):
     # N = 15 designs at 20 Hz (34/33/33) and 25 Hz (27/27/26): each grid speed's kernel
     # monodromy is its own periodic design's radius (sets and lag bins per grid speed)
     p, c1, m, _ = parts
-    designs = [design_angular_rc(m, s, 15, event_model="implemented") for s in (20.0, 25.0)]
+    designs = [design_angular_rc(m, s, 15, gains="periodic") for s in (20.0, 25.0)]
     assert [d.intervals for d in designs] == [(34, 33, 33), (27, 27, 26)]
     b = LoopBuilder(DT)
     b.signal("d", 1)

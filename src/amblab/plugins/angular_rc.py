@@ -27,12 +27,14 @@ Scenario keys (``[[plugin]] type = "angular_rc"``; the paper's structure is
 ``internal_model``  ``"auto"`` (default), ``"alpha"`` (the paper's ``1 - z^-N``) or ``"no_dc"``
                     (``(1 - z^-N)/(1 - z^-1)``; chosen by ``"auto"`` when the stabilizer has an
                     integrator, which cancels the DC mode of ``1/alpha``)
-``event_model``     ``"uniform"`` (default): one LTI angle-domain model (fractional matrix
-                    power when ``1/(N f dt)`` is not whole); ``"implemented"``: designed on the
-                    event intervals the fixed-rate loop fires (whole ticks, periodic over ``q``
-                    events, periodic Riccati gains, one gain set per event phase: design radius
-                    = the loop's). Equal when the events fall on whole ticks; see
+``event_model``     ``"implemented"`` (default): designed on the event intervals the fixed-rate
+                    loop fires (whole ticks, periodic over ``q`` events; estimator and design
+                    closed loop per phase: design radius = the loop's); ``"uniform"``: one LTI
+                    angle-domain model (fractional matrix power when ``1/(N f dt)`` is not
+                    whole). Equal when the events fall on whole ticks; see
                     ``design_angular_rc`` for the fall-backs
+``gains``           with ``"implemented"``: ``"uniform"`` (default, the uniform LQ gains in every
+                    phase) or ``"periodic"`` (periodic Riccati gains, one set per phase)
 
 Below the minimum speed or in reverse rotation (Eq. 6 needs ``omega > 0``) the block does not
 fire: no learning, memories kept and still aligned to the angle (indexing by ``k mod N``). Its
@@ -78,7 +80,7 @@ __all__ = [
 ]
 
 _KEYS = ("n", "speed_hz", "q_e", "h", "q_x", "min_speed_hz", "gated", "observer_ratio",
-         "internal_model", "schedule_hz", "event_model")
+         "internal_model", "schedule_hz", "event_model", "gains")
 
 
 def add_angular_rc(b: LoopBuilder, des, name: str, u: str, y: str, *,
@@ -168,7 +170,8 @@ def angular_rc_plugin(b: LoopBuilder, table: dict, fld: str, ctx: PluginContext)
                                          observer_ratio=_num(table, "observer_ratio", fld,
                                                              1e6),
                                          internal_model=table.get("internal_model", "auto"),
-                                         event_model=table.get("event_model", "uniform"))
+                                         event_model=table.get("event_model", "implemented"),
+                                         gains=table.get("gains", "uniform"))
                        for s_ in grid]
             des = designs[0] if len(designs) == 1 else designs
             err = ctx.error if len(axes) == 1 else f"{ctx.error}[{i}]"

@@ -247,7 +247,8 @@ class AngularRCDesign:
         fires (``intervals`` [ticks], mean ``ticks_per_event``), with per-phase arrays
         ``phase_f`` (q, n_X), ``phase_a`` (q, n_x, n_x), ``phase_b`` (q, n_x, 1),
         ``phase_l`` (q, n_x), ``phase_phi``, ``phase_g``, ``phase_p`` (periodic Riccati
-        solution) and ``phase_bins`` (lag bin of each phase, see
+        solution, or the uniform one for ``gains = "uniform"``) and ``phase_bins`` (lag bin
+        of each phase, see
         :mod:`amblab.plugins.angular_rc_periodic`); ``a, b, phi, g, f, obs_gain, p`` then hold
         phase 0. ``event_model_note`` says why a requested periodic model fell back.
     """
@@ -278,6 +279,7 @@ class AngularRCDesign:
     phase_p: np.ndarray | None = field(default=None, repr=False)
     phase_bins: tuple = ()
     event_model_note: str = ""
+    gains: str = "uniform"
 
     @property
     def n_e(self) -> int:
@@ -386,7 +388,7 @@ class AngularRCDesign:
                 "spectral_radius_per_rev": self.spectral_radius ** self.n,
                 "observer_radius": self.observer_radius,
                 "f_e": self.f_e.tolist(), "f_x": self.f_x.tolist(),
-                "event_model": self.event_model,
+                "event_model": self.event_model, "gains": self.gains,
                 **({"event_model_note": self.event_model_note} if self.event_model_note
                    else {}),
                 **({"intervals_ticks": list(self.intervals),
@@ -400,7 +402,8 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
                       q_e: float = 10.0, h: float = 1.0, q_x=None, q=None,
                       observer_ratio: float = 1e6, model_label: str | None = None,
                       internal_model: str = "auto",
-                      event_model: str = "uniform") -> AngularRCDesign:
+                      event_model: str = "implemented",
+                      gains: str = "uniform") -> AngularRCDesign:
     """Design the controller of Okada et al. (Eq. 6-20) at a design speed.
 
     Parameters
@@ -429,11 +432,11 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
         ``"alpha"``: the paper's ``1 - z^-N``; ``"no_dc"``: ``(1 - z^-N)/(1 - z^-1)``, for a
         stabilizer with an integrator (zero DC gain from ``u_r`` to ``y``, which makes the DC
         mode of ``1/alpha`` uncontrollable); ``"auto"``: ``"no_dc"`` exactly then.
-    event_model : {"uniform", "implemented"}
-        ``"uniform"`` (default): the LTI angle-domain model (a fractional matrix power when
+    event_model : {"implemented", "uniform"}
+        ``"uniform"``: the LTI angle-domain model (a fractional matrix power when
         ``1/(N f dt)`` is not whole; its radius then differs from the loop's as implemented
         by the quantization of the event times, 2.6e-6 per revolution at N = 15, 20 Hz,
-        10 kHz). ``"implemented"``: the events as the
+        10 kHz). ``"implemented"`` (default): the events as the
         fixed-rate loop fires them (intervals of whole ticks repeating every ``q`` events,
         :func:`~amblab.plugins.angular_rc_periodic.event_pattern`), a ``q``-periodic
         expanded system and periodic Riccati gains; identical to ``"uniform"`` when the
@@ -441,6 +444,13 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
         ``event_model_note``) for a continuous model, for the DC-free internal model (its
         sum over a revolution only closes for equal intervals) and when ``q`` does not divide
         ``N`` (a revolution not a whole number of ticks: ``alpha x`` does not close).
+    gains : {"uniform", "periodic"}
+        With ``event_model = "implemented"``: ``"uniform"`` (default) keeps the gains ``F`` of
+        the uniform LQ problem for every phase (the estimator and the design's closed loop
+        ``prod_k (Phi_k - G_k F)`` still use the per-interval models, so the design's radius
+        is the loop's); ``"periodic"``: the periodic Riccati gains ``F_k`` (optimal for the
+        periodic problem, but their variation between phases couples 1x into orders
+        ``N/q +/- 1``, slow modes of the paper's weights).
 
     Returns
     -------
@@ -493,8 +503,10 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
     des = AngularRCDesign(n, float(speed_hz), a, b, c, phi, g, qm, float(h), f.ravel(),
                           l_gain, p, model_label or ("sampled" if model.dt else "continuous"),
                           with_dc)
+    if gains not in ("uniform", "periodic"):
+        raise ConfigError("gains", gains, '"uniform" or "periodic"')
     if event_model == "implemented":
-        _make_periodic(des, model, qm, observer_ratio)
+        _make_periodic(des, model, qm, observer_ratio, gains)
     if des.spectral_radius >= 1:
         raise UnstableDesignError(f"expanded closed loop (Eq. 16-18) has spectral radius "
                                   f"{des.spectral_radius:.6f} >= 1")
@@ -502,7 +514,7 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
 
 
 def _make_periodic(des: AngularRCDesign, model: control.StateSpace, qm: np.ndarray,
-                   observer_ratio: float) -> None:
+                   observer_ratio: float, gains: str = "periodic") -> None:
     """Turn a uniform design into the periodic one of the implemented events (in place)."""
     from .angular_rc_periodic import (
         event_pattern,
@@ -532,11 +544,16 @@ def _make_periodic(des: AngularRCDesign, model: control.StateSpace, qm: np.ndarr
     models = implemented_models(model, iv)
     c = np.asarray(model.C, float)
     sys_ = [expanded_system(a_k, b_k, c, des.n, dc=True) for a_k, b_k in models]
-    fs, ps = periodic_riccati_gains([s_[0] for s_ in sys_], [s_[1] for s_ in sys_], qm, des.h)
+    if gains == "periodic":
+        fs, ps = periodic_riccati_gains([s_[0] for s_ in sys_], [s_[1] for s_ in sys_], qm,
+                                        des.h)
+    else:                           # the uniform LQ gains in every phase (and its P)
+        fs, ps = [des.f] * q, [des.p] * q
     nx = des.a.shape[0]
     sig0 = sla.solve_discrete_are(des.a.T, c.T, np.eye(nx), np.array([[1.0 / observer_ratio]]))
     ls, _ = periodic_observer_gains([a_k for a_k, _ in models], c, observer_ratio, sig0)
     des.event_model = "implemented"
+    des.gains = gains
     des.intervals = tuple(iv)
     des.ticks_per_event = r
     des.phase_f = np.array([f.ravel() for f in fs])
