@@ -8,7 +8,9 @@ Steps (the paper's Eq. numbers):
    :func:`stabilized_loop`);
 2. transformed to the rotor angle at the design speed ``omega_r`` (Eq. 6-7,
    ``A~ = A / omega_r``) and discretized with ``Delta theta = 2 pi / N`` (Eq. 8): the same
-   as a ZOH over ``T_r = 1 / (N f)`` [s] (:func:`angle_domain_model`);
+   as a ZOH over ``T_r = 1 / (N f)`` [s] (:func:`angle_domain_model`); by default on the
+   event intervals the fixed-rate loop actually fires (whole ticks, periodic over ``q``
+   events, :mod:`amblab.plugins.angular_rc_periodic`, ``event_model = "implemented"``);
 3. the expanded system of the repetitive error (Eq. 12-16, :func:`expanded_system`);
 4. the optimal gains from the discrete Riccati equation (Eq. 17-20, :func:`riccati_gains`;
    Eq. 20 prints ``G P Phi`` where ``G^T P Phi`` is meant).

@@ -13,8 +13,10 @@ engine block measures from the angle at the firing tick (robust to the starting 
 The per-event models of the stabilized loop over the intervals (integer tick counts: exact
 matrix powers) give a ``q``-periodic expanded system (Eq. 16 per phase; it closes when ``q``
 divides ``N``, i.e. a revolution is a whole number of ticks, so ``alpha x`` and ``alpha d`` see
-the same interval one revolution apart). Its LQ problem (Eq. 17) has the periodic Riccati
-solution ``P_k`` (:func:`periodic_riccati_gains`) and the periodic gains ``F_k``.
+the same interval one revolution apart). The estimator of ``alpha x`` gets periodic gains
+(:func:`periodic_observer_gains`); the controller keeps the uniform LQ gains in every phase
+(default) or takes the periodic Riccati solution ``P_k`` and gains ``F_k`` of the periodic LQ
+problem (Eq. 17, :func:`periodic_riccati_gains`).
 """
 
 from __future__ import annotations
