@@ -508,67 +508,13 @@ def design_angular_rc(model: control.StateSpace, speed_hz: float, n: int, *,
     if gains not in ("uniform", "periodic"):
         raise ConfigError("gains", gains, '"uniform" or "periodic"')
     if event_model == "implemented":
-        _make_periodic(des, model, qm, observer_ratio, gains)
+        from .angular_rc_periodic import make_periodic
+
+        make_periodic(des, model, qm, observer_ratio, gains)
     if des.spectral_radius >= 1:
         raise UnstableDesignError(f"expanded closed loop (Eq. 16-18) has spectral radius "
                                   f"{des.spectral_radius:.6f} >= 1")
     return des
-
-
-def _make_periodic(des: AngularRCDesign, model: control.StateSpace, qm: np.ndarray,
-                   observer_ratio: float, gains: str = "periodic") -> None:
-    """Turn a uniform design into the periodic one of the implemented events (in place)."""
-    from .angular_rc_periodic import (
-        event_pattern,
-        lag_bins,
-        periodic_observer_gains,
-        periodic_riccati_gains,
-    )
-
-    if not model.dt:
-        des.event_model_note = "continuous model: no tick pattern"
-        return
-    iv, r = event_pattern(des.speed_hz, des.n, float(model.dt))
-    if len(iv) == 1:
-        return                      # whole ticks per event: the uniform model is exact
-    if not iv:
-        des.event_model_note = "event pattern too long (> 10000 events)"
-        return
-    q = len(iv)
-    if not des.dc:
-        des.event_model_note = (f"DC-free internal model: its revolution sum closes only for "
-                                f"equal intervals (pattern {iv})")
-        return
-    if des.n % q:
-        des.event_model_note = (f"pattern period {q} events does not divide N = {des.n} "
-                                f"(a revolution is not a whole number of ticks)")
-        return
-    models = implemented_models(model, iv)
-    c = np.asarray(model.C, float)
-    sys_ = [expanded_system(a_k, b_k, c, des.n, dc=True) for a_k, b_k in models]
-    if gains == "periodic":
-        fs, ps = periodic_riccati_gains([s_[0] for s_ in sys_], [s_[1] for s_ in sys_], qm,
-                                        des.h)
-    else:                           # the uniform LQ gains in every phase (and its P)
-        fs, ps = [des.f] * q, [des.p] * q
-    nx = des.a.shape[0]
-    sig0 = sla.solve_discrete_are(des.a.T, c.T, np.eye(nx), np.array([[1.0 / observer_ratio]]))
-    ls, _ = periodic_observer_gains([a_k for a_k, _ in models], c, observer_ratio, sig0)
-    des.event_model = "implemented"
-    des.gains = gains
-    des.intervals = tuple(iv)
-    des.ticks_per_event = r
-    des.phase_f = np.array([f.ravel() for f in fs])
-    des.phase_a = np.array([a_k for a_k, _ in models])
-    des.phase_b = np.array([b_k for _, b_k in models])
-    des.phase_l = np.array(ls)
-    des.phase_phi = np.array([s_[0] for s_ in sys_])
-    des.phase_g = np.array([s_[1] for s_ in sys_])
-    des.phase_p = np.array(ps)
-    des.phase_bins = tuple(lag_bins(r, q))
-    des.a, des.b, des.phi, des.g = des.phase_a[0], des.phase_b[0], des.phase_phi[0], \
-        des.phase_g[0]
-    des.f, des.obs_gain, des.p = des.phase_f[0], des.phase_l[0], des.phase_p[0]
 
 
 def event_intervals(speed_hz: float, n: int, dt: float) -> list[int]:
