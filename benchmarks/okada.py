@@ -1,8 +1,8 @@
 """Cost of the Okada blocks: wall time per simulated second of the single-axis loop.
 
 Loops (10 kHz, 20 Hz constant speed, each simulated for ``--seconds``): the PD of Eq. 4 alone
-(baseline), plus the angular repetitive controller with N = 15 (uniform and periodic gains,
-``event_model = "implemented"``) and N = 60 (angle events inside
+(baseline), plus the angular repetitive controller with N = 15 (default: implemented events, 3 sets;
+the uniform model, 1 set; periodic gains) and N = 60 (angle events inside
 the fixed-rate loop), plus the time-domain repetitive controller (two 500-tick delay lines).
 Also the certification cost (monodromy of the angle loops over one revolution, one-step matrix
 of the time-RC loop with its ~1000 states). Best of ``--repeats``; ratios to the PD baseline
@@ -51,8 +51,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     cases = {"PD only (baseline)": "", "angular RC N=15": PLUGIN,
-             "angular RC N=15 periodic": PLUGIN.replace(
-                 "n = 15", 'n = 15\nevent_model = "implemented"'),
+             "ang. RC N=15 uniform": PLUGIN.replace("n = 15", 'n = 15\nevent_model = "uniform"'),
+             "ang. RC N=15 periodic": PLUGIN.replace("n = 15", 'n = 15\ngains = "periodic"'),
              "angular RC N=60": PLUGIN.replace("n = 15", "n = 60"), "time RC L=500": TIME_RC}
     rows = []
     for label, plug in cases.items():
