@@ -18,24 +18,15 @@ from __future__ import annotations
 
 import argparse
 import math
-import time
 
 import control
 import numpy as np
 
+from _timing import best_of
 from amblab.runner import build_loop
 from amblab.scenario import example_text, load_scenario
 from amblab.sim import simulate
 from amblab.sim.lti import _block_sys, _names, assemble_lti
-
-
-def _best(fn, repeats: int) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def main() -> None:
@@ -59,7 +50,7 @@ def main() -> None:
                         theta_rad=loop.theta_rad, record=rec)
 
     out = run_amblab()  # compile / load from cache
-    t_amb = _best(run_amblab, args.repeats)
+    t_amb = best_of(run_amblab, args.repeats)
 
     sys = assemble_lti(prog, speed, outputs=rec)
     u = np.hstack([loop.exo[k] for k in prog.exogenous]).T
@@ -69,7 +60,7 @@ def main() -> None:
         return control.forced_response(sys, T=t, U=u)
 
     resp = run_forced()
-    t_fr = _best(run_forced, max(1, args.repeats // 2))
+    t_fr = best_of(run_forced, max(1, args.repeats // 2))
     ref = np.vstack([out["y"].T, out["u"].T])
     agree = float(np.max(np.abs(resp.outputs - ref)) / np.max(np.abs(ref)))
 
@@ -85,7 +76,7 @@ def main() -> None:
     def run_nl():
         return control.input_output_response(nl, T=t[:ns], U=us)
 
-    t_nl = _best(run_nl, 2)
+    t_nl = best_of(run_nl, 2)
 
     # the way a python-control user builds a loop with time-varying blocks: one
     # NonlinearIOSystem per block (plant, sums, controllers), interconnected by signal name
@@ -114,7 +105,7 @@ def main() -> None:
         return control.input_output_response(icsys, T=t[:ns], U=us)
 
     ic = run_ic()
-    t_ic = _best(run_ic, 2)
+    t_ic = best_of(run_ic, 2)
     agree_ic = float(np.max(np.abs(ic.outputs - ref[:, :ns])) / np.max(np.abs(ref[:, :ns])))
 
     def run_numpy():
@@ -126,7 +117,7 @@ def main() -> None:
             x = a @ x + b @ v
         return y
 
-    t_np = _best(run_numpy, 2)
+    t_np = best_of(run_numpy, 2)
 
     rows = [("amblab engine (numba kernel)", args.seconds, t_amb),
             ("python-control forced_response (LTI)", args.seconds, t_fr),

@@ -19,24 +19,15 @@ from __future__ import annotations
 
 import argparse
 import math
-import time
 
 import control
 import numpy as np
 
+from _timing import best_of
 from amblab.runner import build_loop
 from amblab.scenario import example_text, load_scenario
 from amblab.sim import simulate
 from amblab.sim.lti import _block_sys, _names
-
-
-def _best(fn, repeats: int) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def _resonator_step(d: dict, x: np.ndarray, e: float, spd: float, dt: float):
@@ -145,7 +136,7 @@ def main() -> None:
                         theta_rad=loop.theta_rad[:n], record=rec)
 
     run_amblab()  # compile / load from cache
-    t_amb = _best(run_amblab, args.repeats)
+    t_amb = best_of(run_amblab, args.repeats)
 
     # the same loop without the plug-in (plant, LQGi, disturbances): the engine's base cost
     bare_text = text[: text.index("[[plugin]]")] + text[text.index("[analysis]"):]
@@ -156,7 +147,7 @@ def main() -> None:
                         speed_hz=bare.speed_hz[:n], theta_rad=bare.theta_rad[:n], record=rec)
 
     run_bare()
-    t_bare = _best(run_bare, args.repeats)
+    t_bare = best_of(run_bare, args.repeats)
 
     # the same loop with gamma = "per-peak" (a bank of one-peak resonators on the Y axes)
     bank = build_loop(load_scenario(text.replace('gamma = "minimax"', 'gamma = "per-peak"')))
@@ -166,7 +157,7 @@ def main() -> None:
                         speed_hz=bank.speed_hz[:n], theta_rad=bank.theta_rad[:n], record=rec)
 
     run_bank()
-    t_bank = _best(run_bank, args.repeats)
+    t_bank = best_of(run_bank, args.repeats)
 
     ns = int(round(args.slow_seconds / dt))
     # the short span runs a fast speed ramp (200 -> 150 Hz) so that the time-varying
@@ -180,7 +171,7 @@ def main() -> None:
         return control.input_output_response(icsys, T=t, U=u)
 
     resp = run_pc()
-    t_pc = _best(run_pc, 1)
+    t_pc = best_of(run_pc, 1)
     short = simulate(prog, ns, exo={k: v[:ns] for k, v in loop.exo.items()}, speed_hz=ramp,
                      theta_rad=loop.theta_rad[:ns], record=rec)
     ref = np.vstack([short["y"].T, short["u"].T])

@@ -12,10 +12,8 @@ measured in the same run. Run: ``python benchmarks/okada.py [--seconds 10] [--re
 from __future__ import annotations
 
 import argparse
-import time
 
-import numpy as np
-
+from _timing import best_of
 from amblab.runner import build_loop
 from amblab.scenario import example_text, load_scenario
 from amblab.sim import simulate
@@ -36,15 +34,6 @@ def _scenario(plugin: str, seconds: float):
     return load_scenario(text)
 
 
-def _best(fn, repeats: int) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0)
@@ -62,8 +51,8 @@ def main() -> None:
             simulate(loop.program, scn.n_steps, exo=loop.exo, speed_hz=loop.speed_hz,
                      theta_rad=loop.theta_rad, record=["y"])
         sim()  # compile / warm up
-        wall = _best(sim, args.repeats) / args.seconds
-        cert = _best(lambda loop=loop: certify(loop.program, [20.0], t_on_s=0.5), 1)
+        wall = best_of(sim, args.repeats) / args.seconds
+        cert = best_of(lambda loop=loop: certify(loop.program, [20.0], t_on_s=0.5), 1)
         rows.append((label, wall, cert, len(loop.program.arrays["state0"])))
     base = rows[0][1]
     print(f"{'loop':22s} {'ms / sim s':>11s} {'x PD':>6s} {'certify s':>10s} {'states':>7s}")
