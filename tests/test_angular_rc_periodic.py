@@ -8,6 +8,8 @@ import control
 import numpy as np
 import pytest
 
+from _angle_loops import DT, okada_loop
+from _angle_loops import spectral_radius as _rho
 from amblab.plants import single_axis_plant
 from amblab.plugins.angular_rc import (
     add_angular_rc,
@@ -24,8 +26,6 @@ from amblab.sim import LoopBuilder
 from amblab.sim.certify import certify, monodromy_matrix
 from amblab.stabilizers import design_pid_eq4
 
-DT = 1e-4
-
 
 @pytest.fixture(scope="module")
 def parts():
@@ -34,21 +34,6 @@ def parts():
     m = stabilized_loop(p.statespace(), c1)
     return p, c1, m, design_angular_rc(m, 20.0, 15, event_model="implemented",
                                        gains="periodic")
-
-
-def _loop(p, c1, des):
-    b = LoopBuilder(DT)
-    b.signal("d", 1)
-    b.plant("P", p.statespace(), u=["u", "d"], y="y")
-    b.sum("e", [("y", -1.0)])
-    b.lti("C1", c1, u="e", y="u_c")
-    add_angular_rc(b, des, "R", "e", "w", min_speed_hz=10.0)
-    b.sum("u", [("u_c", 1.0), ("w", 1.0)])
-    return b.build()
-
-
-def _rho(m):
-    return float(max(abs(np.linalg.eigvals(m))))
 
 
 def test_per_phase_models_are_whole_tick_powers(parts):
@@ -135,14 +120,14 @@ def test_implemented_design_radius_equals_the_kernel_monodromy(parts):
     # with a lag of 0.2, 0.5, 0.9 ticks: the phase follows the lag, not the encoder index)
     p, c1, m, des = parts
     design_rev = _rho(des.closed_loop_period()) ** 5
-    prog = _loop(p, c1, des)
+    prog = okada_loop(p, c1, des)
     for lag in (0.0, 0.2, 0.5, 0.9):
         theta0 = lag / des.ticks_per_event * 2 * np.pi / 15
         mono, _ = monodromy_matrix(prog, 20.0, 1.0, theta0_rad=theta0)
         assert _rho(mono) == pytest.approx(design_rev, abs=1e-8), lag
     # the uniform design's own radius misses the loop's by the event quantization
     uni = design_angular_rc(m, 20.0, 15, event_model="uniform")
-    mono_u, _ = monodromy_matrix(_loop(p, c1, uni), 20.0, 1.0)
+    mono_u, _ = monodromy_matrix(okada_loop(p, c1, uni), 20.0, 1.0)
     assert abs(_rho(mono_u) - uni.spectral_radius ** 15) > 1e-6
     # the default: the uniform LQ gains in every phase, estimator and closed loop per phase
     fix = design_angular_rc(m, 20.0, 15)
@@ -150,7 +135,7 @@ def test_implemented_design_radius_equals_the_kernel_monodromy(parts):
     np.testing.assert_array_equal(fix.phase_f, np.array([uni.f] * 3))
     fix_rev = _rho(fix.closed_loop_period()) ** 5
     assert fix_rev == pytest.approx(fix.spectral_radius ** 15, abs=1e-12)
-    mono_f, _ = monodromy_matrix(_loop(p, c1, fix), 20.0, 1.0)
+    mono_f, _ = monodromy_matrix(okada_loop(p, c1, fix), 20.0, 1.0)
     assert _rho(mono_f) == pytest.approx(fix_rev, abs=1e-8)
     assert abs(fix_rev - uni.spectral_radius ** 15) > 1e-7          # a different number
 
@@ -160,7 +145,7 @@ def test_away_from_the_design_speed_the_reconstruction_is_the_kernel(parts, spee
     # other speeds: other patterns; the gain set still follows the lag bin (an approximation
     # of the periodic design, certified): kernel monodromy = reconstruction without the kernel
     p, c1, m, des = parts
-    cert = certify(_loop(p, c1, des), [speed_hz], t_on_s=1.0)
+    cert = certify(okada_loop(p, c1, des), [speed_hz], t_on_s=1.0)
     revs = cert.period_ticks[0] * DT * speed_hz
     assert cert.spectral_radius_period[0] ** (1 / revs) == pytest.approx(
         des.radius_per_rev(speed_hz, m), abs=1e-8)

@@ -6,6 +6,8 @@ import control
 import numpy as np
 import pytest
 
+from _angle_loops import DT, okada_loop
+from _angle_loops import spectral_radius as _rho
 from amblab.errors import ConfigError, UnstableDesignError
 from amblab.plants import single_axis_plant
 from amblab.plugins.angular_rc import (
@@ -19,32 +21,12 @@ from amblab.sim import LoopBuilder
 from amblab.sim.certify import certify, event_period_ticks, monodromy_matrix, one_step_matrix
 from amblab.stabilizers import design_pid_eq4
 
-DT = 1e-4
-
 
 @pytest.fixture(scope="module")
 def parts():
     p = single_axis_plant()
     c1 = design_pid_eq4(4000.0, 0.0, 25.0, 2e-4, DT, sensor_gain=1000.0)
     return p, c1, stabilized_loop(p.statespace(), c1)
-
-
-def _loop(p, c1, des=None, min_speed=10.0, t_on=0.0):
-    b = LoopBuilder(DT)
-    b.signal("d", 1)
-    b.plant("P", p.statespace(), u=["u", "d"], y="y")
-    b.sum("e", [("y", -1.0)])
-    b.lti("C1", c1, u="e", y="u_c")
-    if des is None:
-        b.sum("u", [("u_c", 1.0)])
-    else:
-        add_angular_rc(b, des, "R", "e", "w", min_speed_hz=min_speed, t_on_s=t_on)
-        b.sum("u", [("u_c", 1.0), ("w", 1.0)])
-    return b.build()
-
-
-def _rho(m):
-    return float(max(abs(np.linalg.eigvals(m))))
 
 
 def test_event_period():
@@ -62,7 +44,7 @@ def test_implemented_loop_has_the_design_spectral_radius_on_whole_tick_events(pa
     # loop as implemented (read off the kernel) has the spectral radius of Phi - G F, ^N
     p, c1, m = parts
     des = design_angular_rc(m, speed_hz, n)
-    mono, _ = monodromy_matrix(_loop(p, c1, des), speed_hz, 1.0)
+    mono, _ = monodromy_matrix(okada_loop(p, c1, des), speed_hz, 1.0)
     assert _rho(mono) == pytest.approx(des.spectral_radius ** n, abs=1e-8)
 
 
@@ -73,7 +55,7 @@ def test_paper_case_n15_at_20hz_kernel_equals_the_event_reconstruction(parts):
     p, c1, m = parts
     des = design_angular_rc(m, 20.0, 15, event_model="uniform")
     assert des.spectral_radius < 1
-    mono, _ = monodromy_matrix(_loop(p, c1, des), 20.0, 1.0)
+    mono, _ = monodromy_matrix(okada_loop(p, c1, des), 20.0, 1.0)
     rec = event_closed_loop(des, implemented_models(m, event_intervals(20.0, 15, DT)),
                             c=np.asarray(m.C))
     assert _rho(mono) == pytest.approx(_rho(rec), abs=1e-8)
@@ -90,10 +72,10 @@ def test_paper_case_n15_at_20hz_periodic_design_is_the_implemented_loop(parts):
     des = design_angular_rc(m, 20.0, 15, event_model="implemented")
     assert des.event_model == "implemented" and des.n_phases == 3
     design_rev = _rho(des.closed_loop_period()) ** 5
-    mono, _ = monodromy_matrix(_loop(p, c1, des), 20.0, 1.0)
+    mono, _ = monodromy_matrix(okada_loop(p, c1, des), 20.0, 1.0)
     assert _rho(mono) == pytest.approx(design_rev, abs=1e-8)          # per revolution
     assert _rho(mono) ** (1 / 500) == pytest.approx(design_rev ** (1 / 500), abs=1e-10)
-    cert = certify(_loop(p, c1, des), [20.0], t_on_s=1.0)
+    cert = certify(okada_loop(p, c1, des), [20.0], t_on_s=1.0)
     assert cert.spectral_radius[0] == pytest.approx(des.spectral_radius ** (15 / 500),
                                                     abs=1e-10)        # per tick
     # the independent reconstruction (no kernel, phases from the lag bins) agrees too
@@ -105,9 +87,9 @@ def test_frozen_block_is_an_input_not_a_mode(parts):
     # stabilized loop's own (one tick of the PID loop, python-control path independent)
     p, c1, m = parts
     des = design_angular_rc(m, 20.0, 15)
-    prog = _loop(p, c1, des)
+    prog = okada_loop(p, c1, des)
     cert = certify(prog, [0.0, 5.0, 20.0], t_on_s=1.0)
-    plain = _rho(one_step_matrix(_loop(p, c1), 0.0, 1.0))
+    plain = _rho(one_step_matrix(okada_loop(p, c1), 0.0, 1.0))
     ref = _rho(control.feedback(control.sample_system(
         control.ss(p.statespace().A, p.statespace().B[:, :1], p.statespace().C, 0), DT),
         c1).A)
@@ -120,7 +102,7 @@ def test_certify_rejects_the_design_run_below_its_stable_speed(parts):
     p, c1, m = parts
     des = design_angular_rc(m, 20.0, 15)
     with pytest.raises(UnstableDesignError, match="5 Hz"):
-        certify(_loop(p, c1, des, min_speed=0.0), [5.0, 20.0], t_on_s=1.0)
+        certify(okada_loop(p, c1, des, min_speed=0.0), [5.0, 20.0], t_on_s=1.0)
     # the same verdict from the event reconstruction, without the kernel
     assert des.radius_per_rev(5.0, m) > 1
 
@@ -128,15 +110,15 @@ def test_certify_rejects_the_design_run_below_its_stable_speed(parts):
 def test_before_switch_on_the_block_does_not_integrate(parts):
     p, c1, m = parts
     des = design_angular_rc(m, 20.0, 15)
-    cert = certify(_loop(p, c1, des, t_on=0.5), [20.0], t_on_s=0.5)
-    plain = _rho(one_step_matrix(_loop(p, c1), 20.0, 0.0))
+    cert = certify(okada_loop(p, c1, des, t_on=0.5), [20.0], t_on_s=0.5)
+    plain = _rho(one_step_matrix(okada_loop(p, c1), 20.0, 0.0))
     assert cert.spectral_radius_off[0] == pytest.approx(plain, abs=1e-9)
 
 
 def test_one_step_matrix_still_refuses_angle_blocks(parts):
     p, c1, m = parts
     with pytest.raises(ConfigError, match="monodromy"):
-        one_step_matrix(_loop(p, c1, design_angular_rc(m, 20.0, 15)), 20.0, 0.0)
+        one_step_matrix(okada_loop(p, c1, design_angular_rc(m, 20.0, 15)), 20.0, 0.0)
 
 
 def test_angle_lti_block_is_certified_by_its_monodromy():
@@ -166,9 +148,9 @@ def test_gates_off_check_lies_wholly_before_switch_on(parts):
     # time 0.2 s; the gates-off monodromy must not straddle the switch-on
     p, c1, m = parts
     des = design_angular_rc(m, 20.0, 15)
-    cert = certify(_loop(p, c1, des, t_on=0.2), [17.5], t_on_s=0.2)
+    cert = certify(okada_loop(p, c1, des, t_on=0.2), [17.5], t_on_s=0.2)
     assert cert.period_ticks[0] == 4000
-    plain = _rho(one_step_matrix(_loop(p, c1), 17.5, 0.0))
+    plain = _rho(one_step_matrix(okada_loop(p, c1), 17.5, 0.0))
     assert cert.spectral_radius_off[0] == pytest.approx(plain, abs=1e-9)
     assert cert.spectral_radius[0] < 1
 

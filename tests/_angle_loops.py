@@ -1,0 +1,30 @@
+"""Shared by the angular repetitive-control tests: the Okada single-axis loop as built by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from amblab.plugins.angular_rc import add_angular_rc
+from amblab.sim import LoopBuilder
+
+DT = 1e-4  # Okada et al.: T = 0.1 ms
+
+
+def okada_loop(p, c1, des=None, min_speed=10.0, t_on=0.0):
+    """Plant ``p`` under PID ``c1`` (u = C1(e) + w), with the angular RC ``des`` at the control."""
+    b = LoopBuilder(DT)
+    b.signal("d", 1)
+    b.plant("P", p.statespace(), u=["u", "d"], y="y")
+    b.sum("e", [("y", -1.0)])
+    b.lti("C1", c1, u="e", y="u_c")
+    if des is None:
+        b.sum("u", [("u_c", 1.0)])
+    else:
+        add_angular_rc(b, des, "R", "e", "w", min_speed_hz=min_speed, t_on_s=t_on)
+        b.sum("u", [("u_c", 1.0), ("w", 1.0)])
+    return b.build()
+
+
+def spectral_radius(m) -> float:
+    """Largest eigenvalue modulus of a square matrix."""
+    return float(max(abs(np.linalg.eigvals(m))))
