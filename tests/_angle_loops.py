@@ -4,10 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from amblab.plugins.angular_rc import add_angular_rc
+from amblab.plants import single_axis_plant
+from amblab.plugins.angular_rc import add_angular_rc, stabilized_loop
 from amblab.sim import LoopBuilder
+from amblab.stabilizers import design_pid_eq4
 
 DT = 1e-4  # Okada et al.: T = 0.1 ms
+
+
+def okada_parts():
+    """The Okada plant, its Eq. 4 PD (K_p = 4000, K_d = 25, T_D = 0.2 ms) and the PD loop."""
+    p = single_axis_plant()
+    c1 = design_pid_eq4(4000.0, 0.0, 25.0, 2e-4, DT, sensor_gain=1000.0)
+    return p, c1, stabilized_loop(p.statespace(), c1)
 
 
 def okada_loop(p, c1, des=None, min_speed=10.0, t_on=0.0):

@@ -8,9 +8,8 @@ import control
 import numpy as np
 import pytest
 
-from _angle_loops import DT, okada_loop
+from _angle_loops import DT, okada_loop, okada_parts
 from _angle_loops import spectral_radius as _rho
-from amblab.plants import single_axis_plant
 from amblab.plugins.angular_rc import (
     add_angular_rc,
     design_angular_rc,
@@ -29,9 +28,7 @@ from amblab.stabilizers import design_pid_eq4
 
 @pytest.fixture(scope="module")
 def parts():
-    p = single_axis_plant()
-    c1 = design_pid_eq4(4000.0, 0.0, 25.0, 2e-4, DT, sensor_gain=1000.0)
-    m = stabilized_loop(p.statespace(), c1)
+    p, c1, m = okada_parts()
     return p, c1, m, design_angular_rc(m, 20.0, 15, event_model="implemented",
                                        gains="periodic")
 

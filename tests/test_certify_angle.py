@@ -6,27 +6,22 @@ import control
 import numpy as np
 import pytest
 
-from _angle_loops import DT, okada_loop
+from _angle_loops import DT, okada_loop, okada_parts
 from _angle_loops import spectral_radius as _rho
 from amblab.errors import ConfigError, UnstableDesignError
-from amblab.plants import single_axis_plant
 from amblab.plugins.angular_rc import (
     add_angular_rc,
     design_angular_rc,
     event_closed_loop,
-    stabilized_loop,
 )
 from amblab.plugins.angular_rc_design import event_intervals, implemented_models
 from amblab.sim import LoopBuilder
 from amblab.sim.certify import certify, event_period_ticks, monodromy_matrix, one_step_matrix
-from amblab.stabilizers import design_pid_eq4
 
 
 @pytest.fixture(scope="module")
 def parts():
-    p = single_axis_plant()
-    c1 = design_pid_eq4(4000.0, 0.0, 25.0, 2e-4, DT, sensor_gain=1000.0)
-    return p, c1, stabilized_loop(p.statespace(), c1)
+    return okada_parts()
 
 
 def test_event_period():
