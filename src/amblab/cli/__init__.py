@@ -1,5 +1,5 @@
 """Command line: ``amblab run``, ``examples``, ``example``, ``analyze``, ``compare``,
-``export-csv``.
+``export-csv``, ``codegen``.
 
 ::
 
@@ -11,6 +11,7 @@
     amblab analyze rig.csv --tach-column tach --out out/rig   # a measured capture
     amblab compare out/demo out/rig --out out/demo-vs-rig     # simulation beside capture
     amblab export-csv out/demo/results.h5        # the signals as CSV files
+    amblab codegen --example kang-tsao-2016-varying --out out/kt-c   # controller as C99
 
 ``run`` shows a progress bar on stderr for runs longer than a second, writes ``results.h5``,
 ``summary.json`` and PNG figures into the output directory atomically (nothing is left there
@@ -34,7 +35,7 @@ from collections.abc import Sequence
 
 from .._version import __version__
 from ..errors import AmblabError
-from . import analyze, compare, examples, export_csv, run, sweep
+from . import analyze, codegen, compare, examples, export_csv, run, sweep
 from ._common import (
     EXIT_INPUT_ERROR,
     EXIT_INTERRUPTED,
@@ -51,7 +52,7 @@ __all__ = ["main", "build_parser", "format_summary_table", "format_comparison_ta
            "COMMANDS"]
 
 #: command modules, in the order ``amblab --help`` lists them
-COMMANDS = [run, sweep, examples, analyze, compare, export_csv]
+COMMANDS = [run, sweep, examples, analyze, compare, export_csv, codegen]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,7 +1,10 @@
 """Stability certification of a loop *as implemented*, before any long run.
 
-At a frozen rotor speed every block of the engine is linear, so one tick of the compiled
+At a frozen rotor speed every linear block of the engine is LTI, so one tick of the compiled
 kernel is a linear map ``x_{k+1} = M x_k`` of the full state (plant, stabilizer, plug-ins).
+A nonlinear block (``Block.linear = False``, e.g. a saturation) is replaced by its linear
+stand-in first (:func:`linearized`; a saturation runs as the identity, limits off) and
+:attr:`Certificate.notes` says so.
 ``M`` is read off the kernel itself (one tick from each unit state, exogenous inputs zero),
 so what is certified is exactly what is simulated, not an idealized transfer function.
 The loop is stable at that speed iff the spectral radius of ``M`` is < 1.
@@ -19,27 +22,72 @@ then holds the per-tick equivalent ``rho(monodromy)^(1/P)``.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 
 import numpy as np
 
 from ..block_eig import spectral_radius
 from ..errors import ConfigError, UnstableDesignError
-from . import kernel as K
-from .angle_blocks import counter_states
-from .program import Program
+from .blocks import BLOCKS
+from .built import Program
 from .simulate import SimState, run_ticks
 
 __all__ = ["one_step_matrix", "monodromy_matrix", "event_period_ticks", "Certificate",
-           "certify"]
+           "certify", "counter_states", "linearized", "linear_notes"]
 
 MAX_PERIOD_TICKS = 200_000  # beyond this an event pattern's period is approximated
 
 
 def _has_angle(prog: Program) -> bool:
-    ops = prog.arrays["ops"]
-    return bool(np.any((ops == K.OP_ANGLE_LTI) | (ops == K.OP_ANGLE_RC)))
+    return any(BLOCKS[pc.kind].angle_driven for pc in prog.pieces)
+
+
+def counter_states(prog: Program) -> np.ndarray:
+    """Indices of the bookkeeping states (event counters), not linear states, of the loop."""
+    s_ptr = prog.arrays["s_ptr"]
+    out = [int(s_ptr[i]) + j for i, pc in enumerate(prog.pieces)
+           for j in BLOCKS[pc.kind].counter_states(pc)]
+    return np.array(out, np.int64)
+
+
+def linearized(prog: Program) -> Program:
+    """The program as certification runs it: every nonlinear block by its linear stand-in.
+
+    A nonlinear block kind (``Block.linear = False``, e.g. a saturation) states in its
+    ``linear_note`` how it is treated (for a saturation: as the identity, limits off); its
+    :meth:`~amblab.sim.blocks.Block.linearized` piece has the same sizes as the original.
+    """
+    if all(BLOCKS[pc.kind].linear for pc in prog.pieces):
+        return prog
+    arrays = dict(prog.arrays)
+    arrays["par"] = arrays["par"].copy()
+    arrays["ipar"] = arrays["ipar"].copy()
+    pieces = list(prog.pieces)
+    for i, pc in enumerate(prog.pieces):
+        blk = BLOCKS[pc.kind]
+        if blk.linear:
+            continue
+        lp = blk.linearized(pc)
+        if lp.par.shape != pc.par.shape or lp.ipar.shape != pc.ipar.shape:
+            raise RuntimeError(f"block kind {pc.kind}: linearized piece changes its size")
+        p0, q0 = int(arrays["p_ptr"][i]), int(arrays["q_ptr"][i])
+        arrays["par"][p0:p0 + len(lp.par)] = lp.par
+        arrays["ipar"][q0:q0 + len(lp.ipar)] = lp.ipar
+        pieces[i] = lp
+    return replace(prog, arrays=arrays, pieces=pieces)
+
+
+def linear_notes(prog: Program) -> list[str]:
+    """How certification treats each nonlinear block of the loop (one line per block)."""
+    seen, out = set(), []
+    for i, pc in enumerate(prog.pieces):
+        blk = BLOCKS[pc.kind]
+        name = prog.specs[prog.piece_spec[i]].name
+        if not blk.linear and name not in seen:
+            seen.add(name)
+            out.append(f"block {name!r} ({blk.kind}): {blk.linear_note}")
+    return out
 
 
 def _check_linear(prog: Program) -> None:
@@ -71,9 +119,9 @@ def event_period_ticks(speed_hz: float, dt: float,
 
 
 def _angle_states(prog: Program) -> list[tuple[int, int]]:
-    a = prog.arrays
-    return [(int(a["s_ptr"][b]), int(a["s_ptr"][b + 1])) for b in range(len(a["ops"]))
-            if a["ops"][b] in (K.OP_ANGLE_LTI, K.OP_ANGLE_RC)]
+    s_ptr = prog.arrays["s_ptr"]
+    return [(int(s_ptr[i]), int(s_ptr[i + 1])) for i, pc in enumerate(prog.pieces)
+            if BLOCKS[pc.kind].angle_driven]
 
 
 def monodromy_matrix(prog: Program, speed_hz: float, t_s: float,
@@ -99,6 +147,7 @@ def monodromy_matrix(prog: Program, speed_hz: float, t_s: float,
         ``M`` over the linear states ``states`` (indices into the program's state vector;
         event counters and states frozen at this speed excluded).
     """
+    prog = linearized(prog)
     dt = prog.dt
     if n_ticks is None:
         n_ticks = event_period_ticks(speed_hz, dt)[0]
@@ -151,6 +200,7 @@ def one_step_matrix(prog: Program, speed_hz: float, t_s: float) -> np.ndarray:
         ``M`` with ``x_{k+1} = M x_k`` over all linear states.
     """
     _check_linear(prog)
+    prog = linearized(prog)
     x0 = prog.arrays["state0"]
     n = len(x0)
     m = np.zeros((n, n))
@@ -187,6 +237,8 @@ class Certificate:
         Loops with angle blocks: ticks of the monodromy at each speed (else empty).
     spectral_radius_period : ndarray
         Loops with angle blocks: spectral radius of the monodromy (gates on).
+    notes : list of str
+        How nonlinear blocks were treated (e.g. a saturation as the identity).
     """
 
     speeds_hz: np.ndarray
@@ -195,6 +247,7 @@ class Certificate:
     stable: bool
     period_ticks: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     spectral_radius_period: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    notes: list[str] = field(default_factory=list)
 
     @property
     def worst(self) -> tuple[float, float]:
@@ -245,7 +298,8 @@ def certify(prog: Program, speeds_hz: Sequence[float], *, t_on_s: float = 1e9,
                         for s, p in zip(speeds, periods, strict=True)])
     per = np.array(periods, float)
     r_on, r_off = r_on_p ** (1.0 / per), r_off_p ** (1.0 / per)
-    cert = Certificate(speeds, r_on, r_off, bool(np.all(r_on < 1) and np.all(r_off < 1)))
+    cert = Certificate(speeds, r_on, r_off, bool(np.all(r_on < 1) and np.all(r_off < 1)),
+                       notes=linear_notes(prog))
     if periodic:
         cert.period_ticks = np.array(periods, np.int64)
         cert.spectral_radius_period = r_on_p

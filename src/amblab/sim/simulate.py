@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -9,11 +10,16 @@ import numpy as np
 
 from ..errors import ConfigError, SignalError, SimulationError
 from . import kernel as K
-from .program import Program
+from .blocks import BLOCKS
+from .built import Program
 
-__all__ = ["simulate", "SimState", "initial_state", "run_ticks"]
+__all__ = ["simulate", "SimState", "initial_state", "run_ticks", "stop_error",
+           "SPECIALIZE_ABOVE"]
 
 CHECK_EVERY = 1000  # ticks between checks of the state for NaN/inf
+#: ``kernel="auto"`` specializes runs of at least this many piece-ticks (ticks x pieces):
+#: there the compilation (seconds to a minute, once per structure) pays for itself
+SPECIALIZE_ABOVE = 500_000_000
 
 
 @dataclass
@@ -49,14 +55,62 @@ def initial_state(prog: Program, initial: Mapping[str, np.ndarray] | None = None
 
 def run_ticks(prog: Program, k0: int, k1: int, t_base: float, sim: SimState, exo, exo_idx,
               speed, theta, speed_meas, theta_meas, rec_idx, rec, scratch,
-              check_every: int) -> int:
-    """One call of the compiled kernel over ticks ``k0 <= k < k1`` (see ``run_kernel``)."""
+              check_every: int, info: np.ndarray | None = None) -> int:
+    """One call of the compiled kernel over ticks ``k0 <= k < k1`` (see ``run_kernel``).
+
+    Returns the kernel's status (0: every tick ran); ``info`` (int64, ``K.INFO_SIZE``)
+    receives the tick, piece and details of a stop.
+    """
     a = prog.arrays
+    if info is None:
+        info = np.zeros(K.INFO_SIZE, np.int64)
+    shared = np.zeros(K.SHARED_SIZE)
     return K.run_kernel(k0, k1, prog.dt, t_base, sim.sig, sim.state, a["ops"], a["feed"],
                         a["order"], a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"],
                         a["p_ptr"], a["par"], a["q_ptr"], a["ipar"], a["s_ptr"], exo, exo_idx,
-                        speed, theta, speed_meas, theta_meas, rec_idx, rec, scratch,
-                        check_every)
+                        speed, theta, speed_meas, theta_meas, rec_idx, rec, scratch, shared,
+                        info, check_every)
+
+
+def stop_error(prog: Program, status: int, info: np.ndarray, t_base: float = 0.0) -> Exception:
+    """The amblab error of a kernel stop (``status != 0``), naming the block and the time."""
+    tick = int(info[0])
+    t = t_base + tick * prog.dt
+    if status == K.STATUS_NONFINITE:
+        where = ""
+        i = int(info[2])
+        for name, spans in prog.state_slices.items():
+            pos = 0
+            for a_, b_ in spans:
+                if a_ <= i < b_:
+                    where = f" in block {name!r} (state {pos + i - a_})"
+                pos += b_ - a_
+        return SimulationError(
+            f"the loop state became non-finite by t = {t:.6g} s (tick {tick}){where}: the loop "
+            "as simulated is unstable; certify the design before simulating")
+    piece = int(info[1])
+    spec = prog.specs[prog.piece_spec[piece]]
+    return BLOCKS[spec.kind].error(status, info[2:K.INFO_SIZE - 1], spec.name, t)
+
+
+def _choose_kernel(prog: Program, kernel: str, n_steps: int, exo_idx, rec_idx):
+    """The specialized kernel to run, or None for the generic one (see ``simulate``)."""
+    if kernel not in ("auto", "generic", "specialized"):
+        raise ConfigError("kernel", kernel, '"auto", "generic" or "specialized"')
+    kernel = os.environ.get("AMBLAB_KERNEL", kernel) if kernel == "auto" else kernel
+    if kernel == "generic":
+        return None
+    from . import specialize
+
+    memo = prog.__dict__.setdefault("_kernels", {})  # this program's kernels, by signal set
+    key = (np.asarray(exo_idx).tobytes(), np.asarray(rec_idx).tobytes())
+    if key in memo:
+        return memo[key]
+    if kernel == "auto" and not (n_steps * len(prog.pieces) >= SPECIALIZE_ABOVE or
+                                 specialize.is_cached(prog, exo_idx, rec_idx)):
+        return None
+    memo[key] = specialize.specialized_kernel(prog, exo_idx, rec_idx)
+    return memo[key]
 
 
 def _series(name: str, x, n: int, default: float | np.ndarray | None) -> np.ndarray:
@@ -79,7 +133,7 @@ def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | Non
              speed_hz=None, theta_rad=None, speed_meas_hz=None, theta_meas_rad=None,
              record: Sequence[str] | None = None, state: SimState | None = None,
              progress: Callable[[int, int], None] | None = None,
-             chunk_steps: int | None = None) -> dict[str, np.ndarray]:
+             chunk_steps: int | None = None, kernel: str = "auto") -> dict[str, np.ndarray]:
     """Simulate ``n_steps`` ticks of a loop.
 
     Parameters
@@ -102,6 +156,14 @@ def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | Non
         ``progress(done_steps, n_steps)`` called between chunks.
     chunk_steps : int, optional
         Ticks per kernel call (default: about 0.5 s of wall time).
+    kernel : {"auto", "generic", "specialized"}
+        ``"generic"``: the kernel that interprets any program
+        (:func:`amblab.sim.kernel.run_kernel`); ``"specialized"``: a kernel generated for
+        this program's structure (:mod:`amblab.sim.specialize`, several times faster,
+        compiled once per structure and machine, a few seconds to a minute); ``"auto"``
+        (default): the specialized kernel if it was generated before or the run is long
+        (:data:`SPECIALIZE_ABOVE` piece-ticks), else the generic one. Both compute the same
+        operations in the same order: results are bit-identical.
 
     Returns
     -------
@@ -157,17 +219,23 @@ def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | Non
 
     st = state if state is not None else initial_state(prog)
     scratch = np.zeros(prog.scratch_size + 8)
+    spec = _choose_kernel(prog, kernel, n_steps, exo_idx, rec_idx_arr)
     if chunk_steps is None:
         chunk_steps = max(1, int(0.5 / prog.dt))
+    info = np.zeros(K.INFO_SIZE, np.int64)
     k = 0
     while k < n_steps:
         k1 = min(n_steps, k + chunk_steps)
-        bad = run_ticks(prog, k, k1, 0.0, st, exo_arr, exo_idx, speed, theta, speed_m,
-                        theta_m, rec_idx_arr, rec, scratch, CHECK_EVERY)
-        if bad >= 0:
-            raise SimulationError(
-                f"the loop state became non-finite by t = {bad * prog.dt:.6g} s (tick {bad}): "
-                "the loop as simulated is unstable; certify the design before simulating")
+        if spec is None:
+            status = run_ticks(prog, k, k1, 0.0, st, exo_arr, exo_idx, speed, theta, speed_m,
+                               theta_m, rec_idx_arr, rec, scratch, CHECK_EVERY, info)
+        else:
+            a = prog.arrays
+            status = spec(k, k1, prog.dt, 0.0, st.sig, st.state, a["par"], a["ipar"],
+                          a["in_idx"], a["out_idx"], exo_arr, speed, theta, speed_m, theta_m,
+                          rec, scratch, np.zeros(K.SHARED_SIZE), info, CHECK_EVERY)
+        if status != K.STATUS_OK:
+            raise stop_error(prog, status, info)
         k = k1
         if progress is not None:
             progress(k, n_steps)
