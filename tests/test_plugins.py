@@ -101,6 +101,9 @@ def test_speed_dependent_plant_through_the_runner_is_certified_over_the_grid():
     scn.speed = PiecewiseSpeed(0.0, [Ramp(0.3, 100.0), Hold(0.1)])
     res = amblab.run(scn)
     cert = res.meta["certificate"]
-    assert len(cert["speeds_hz"]) == 9 and cert["speeds_hz"][-1] == pytest.approx(100.0)
+    # the plant's 9 tabulation speeds over 0..100 Hz are among the certified ones
+    sp = np.array(cert["speeds_hz"])
+    assert all(np.min(np.abs(sp - x)) < 1e-9 for x in np.linspace(0.0, 100.0, 9))
+    assert cert["speeds_hz"][-1] == pytest.approx(100.0)
     assert max(cert["spectral_radius"]) < 1.0
     assert np.all(np.isfinite(res.signals["y"]))

@@ -63,7 +63,11 @@ def test_amb_forces_enter_at_the_bearing_nodes(rotor):
 def test_ross_amb_rotor_example_certifies_and_the_resonator_works():
     res = amblab.run(amblab.scenario.example_text("ross-amb-rotor"))
     cert = res.meta["certificate"]
-    assert max(cert["spectral_radius"]) < 1.0 and len(cert["speeds_hz"]) == 9
+    assert max(cert["spectral_radius"]) < 1.0
+    # the plant's 9 tabulation speeds are among the certified ones (the adaptive grid adds)
+    sp = np.array(cert["speeds_hz"])
+    nodes = np.linspace(sp.min(), sp.max(), 9)
+    assert all(np.min(np.abs(sp - x)) < 1e-9 for x in nodes)
     assert res.meta["stability"]["zone"] == "A"          # [checks] max_zone = "A" passed
     s = {w["name"]: w for w in res.summary()["windows"]}
     before = s["before"]["signals"]["y"]["x_A"]["harmonics"]["1"]["db"]

@@ -27,6 +27,7 @@ __all__ = [
     "SimulationError",
     "TouchdownError",
     "StabilityWarning",
+    "SpeedRateWarning",
 ]
 
 
@@ -82,4 +83,12 @@ class StabilityWarning(UserWarning):
 
     Issued by :func:`amblab.run` when the scenario has no ``[checks] max_zone``; with it such
     a loop is refused (:class:`UnstableDesignError`).
+    """
+
+
+class SpeedRateWarning(UserWarning):
+    """The speed profile changes faster than the frozen-speed certificate covers.
+
+    Issued by :func:`amblab.run` before the run (:mod:`amblab.sim.rate_check`) when the loop,
+    run over a fast stretch of the profile with zero inputs, does not decay there.
     """

@@ -56,7 +56,9 @@ from .plugins import COMMON_PLUGIN_KEYS, INJECT_POINTS, PLUGINS, PluginContext
 from .results import Results, Window
 from .scenario import Scenario, load_scenario, scenario_from_dict
 from .sim import LoopBuilder, Program, simulate
-from .sim.certify import MAX_PERIOD_TICKS, Certificate, certify
+from .sim.certify import MAX_PERIOD_TICKS, Certificate
+from .sim.certify_grid import certify_range
+from .sim.rate_check import check_speed_rate
 from .stabilizers.cross_feedback import report_speeds
 from .stabilizers.from_table import STABILIZERS
 from .user_systems import controller_table
@@ -277,21 +279,25 @@ def _with_user_systems(runs: list[Scenario], plant, controller, method: str) -> 
 
 def _certify_loop(loop: Loop, raise_on_failure: bool = True) -> Certificate:
     lo, hi = float(np.min(loop.speed_hz)), float(np.max(loop.speed_hz))
-    speeds = np.linspace(lo, hi, 5) if hi > lo else [lo]
+    f_min = 0.0
     if any(sp.kind in ("angle_lti", "angle_rc") for sp in loop.program.specs):
         # the certificate of an angle-triggered loop runs one event period at each speed
         f_min = 1.0 / (MAX_PERIOD_TICKS * loop.program.dt)
+        speeds = np.linspace(lo, hi, 5) if hi > lo else [lo]
         tiny = [float(s) for s in speeds if 0.0 < abs(s) < f_min]
         if tiny:
             raise ScenarioError("speed", tiny[0],
                                 f"0 Hz or a speed of at least {f_min:.3g} Hz for a loop with "
                                 f"angle-triggered blocks (certified over one revolution, at "
                                 f"most {MAX_PERIOD_TICKS} ticks)")
-    if loop.plant.speed_dependent:
-        grid = next(sp for sp in loop.program.specs if sp.name == "P").data["grid"]
-        speeds = np.asarray(grid)
+    grid = next((sp.data["grid"] for sp in loop.program.specs if sp.name == "P"), None) \
+        if loop.plant.speed_dependent else None
     t_on = max(loop.plugin_on_s, default=0.0)
-    return certify(loop.program, speeds, t_on_s=t_on, raise_on_failure=raise_on_failure)
+    cert = certify_range(loop.program, lo, hi, t_on_s=t_on, raise_on_failure=raise_on_failure,
+                         include=list(grid) if grid is not None else (), floor_hz=f_min,
+                         channels={"e": list(loop.plant.outputs), "u": list(loop.plant.inputs)})
+    check_speed_rate(loop, cert)  # before the run: the profile's rate of change (rate_check)
+    return cert
 
 
 def run(scenario: Scenario | str, *, plant=None, controller=None,
@@ -434,11 +440,7 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     if loop.design_plant is not None and loop.design_plant is not loop.plant:
         meta["design_plant"] = loop.design_plant.name
     if cert is not None:
-        meta["certificate"] = {
-            "speeds_hz": cert.speeds_hz.tolist(),
-            "spectral_radius": cert.spectral_radius.tolist(),
-            "spectral_radius_before_switch_on": cert.spectral_radius_off.tolist(),
-        }
+        meta["certificate"] = cert.as_dict()
     if loop.stability is not None:
         meta["stability"] = loop.stability.as_dict()
     if loop.warnings:

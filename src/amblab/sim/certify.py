@@ -27,14 +27,15 @@ from fractions import Fraction
 
 import numpy as np
 
-from ..block_eig import spectral_radius
+from ..block_eig import block_eigvals, spectral_radius
 from ..errors import ConfigError, UnstableDesignError
 from .blocks import BLOCKS
 from .built import Program
+from .modes import CIRCLE_TOL, CLUSTER_TOL, Mode, hidden_modes, limiting_mode
 from .simulate import SimState, run_ticks
 
 __all__ = ["one_step_matrix", "monodromy_matrix", "event_period_ticks", "Certificate",
-           "certify", "counter_states", "linearized", "linear_notes"]
+           "certify", "counter_states", "linearized", "linear_notes", "SpeedRadii", "conclude"]
 
 MAX_PERIOD_TICKS = 200_000  # beyond this an event pattern's period is approximated
 
@@ -162,6 +163,19 @@ def monodromy_matrix(prog: Program, speed_hz: float, t_s: float,
         if prog.exogenous else np.zeros(0, np.int64)
     exo = np.zeros((n_ticks, len(exo_idx)))
     scratch = np.zeros(prog.scratch_size + 8)
+    if float(speed_hz) == 0.0 and len(skip):
+        # at a stop the event counters settle after one tick (the first tick of a run fires
+        # the event the angle is in; none after): start from the settled counters, so the
+        # period of one tick fires no event, as in the run after its first tick
+        st = x0.copy()
+        st[lin] = 0.0
+        sim = SimState(st, np.zeros(prog.n_signals))
+        run_ticks(prog, 0, 1, float(t_s) - dt, sim, exo[:1], exo_idx, speed[:1], theta[:1],
+                  speed[:1], theta[:1], np.zeros(0, np.int64), np.zeros((1, 0)),
+                  np.zeros(prog.scratch_size + 8), 0)
+        x0 = x0.copy()
+        idx = sorted(skip)
+        x0[idx] = sim.state[idx]
     m = np.zeros((n, len(lin)))
     for col, j in enumerate(lin):
         st = x0.copy()
@@ -221,14 +235,15 @@ def one_step_matrix(prog: Program, speed_hz: float, t_s: float) -> np.ndarray:
 
 @dataclass
 class Certificate:
-    """Result of :func:`certify`.
+    """Result of :func:`certify` (and :func:`amblab.sim.certify_grid.certify_range`).
 
     Attributes
     ----------
     speeds_hz : ndarray
-        Frozen speeds checked [Hz].
+        Frozen speeds checked [Hz] (increasing).
     spectral_radius : ndarray
-        Spectral radius of the one-step matrix at each speed (gates on).
+        Spectral radius of the one-step matrix at each speed (gates on; hidden modes, see
+        :mod:`amblab.sim.modes`, left out).
     spectral_radius_off : ndarray
         The same with every gate off (the loop before plug-ins are switched on).
     stable : bool
@@ -238,7 +253,15 @@ class Certificate:
     spectral_radius_period : ndarray
         Loops with angle blocks: spectral radius of the monodromy (gates on).
     notes : list of str
-        How nonlinear blocks were treated (e.g. a saturation as the identity).
+        How nonlinear blocks were treated (e.g. a saturation as the identity), hidden modes
+        and states held constant that were left out, the grid's tolerance.
+    limiting : Mode or None
+        The mode of largest modulus at the worst speed, attributed to blocks and a channel
+        (:func:`amblab.sim.modes.limiting_mode`).
+    hidden : list of dict
+        Hidden modes (on the unit circle, unexcited, unseen) left out, with their speed.
+    tolerance_hz : float or None
+        An adaptive grid's speed resolution (:func:`~amblab.sim.certify_grid.certify_range`).
     """
 
     speeds_hz: np.ndarray
@@ -248,6 +271,9 @@ class Certificate:
     period_ticks: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     spectral_radius_period: np.ndarray = field(default_factory=lambda: np.zeros(0))
     notes: list[str] = field(default_factory=list)
+    limiting: Mode | None = None
+    hidden: list[dict] = field(default_factory=list)
+    tolerance_hz: float | None = None
 
     @property
     def worst(self) -> tuple[float, float]:
@@ -256,60 +282,200 @@ class Certificate:
         i = int(np.argmax(r))
         return float(self.speeds_hz[i]), float(r[i])
 
+    def summary(self) -> str:
+        """One line: the worst radius, its speed and what limits it."""
+        sp, r = self.worst
+        lim = f", limited by {self.limiting.describe()}" if self.limiting is not None else ""
+        return f"spectral radius {r:.9f} at {sp:g} Hz{lim}"
+
+    def as_dict(self) -> dict:
+        """JSON-ready form (``meta["certificate"]``)."""
+        out = {"speeds_hz": self.speeds_hz.tolist(),
+               "spectral_radius": self.spectral_radius.tolist(),
+               "spectral_radius_before_switch_on": self.spectral_radius_off.tolist()}
+        if self.limiting is not None:
+            out["limited_by"] = self.limiting.as_dict()
+            out["summary"] = self.summary()
+        if self.hidden:
+            out["hidden_modes"] = list(self.hidden)
+        if self.tolerance_hz is not None:
+            out["tolerance_hz"] = self.tolerance_hz
+        if self.notes:
+            out["notes"] = list(self.notes)
+        return out
+
+
+class SpeedRadii:
+    """Spectral radii of a loop at frozen speeds, gates on and off (memoized by speed).
+
+    ``r(speed) -> (r_on, r_off, P, r_on_period)``: per-tick radii (an angle loop: of the
+    monodromy over ``P`` ticks, to the power ``1/P``). Eigenvalues on or outside the unit
+    circle (``|lambda| >= 1 - CIRCLE_TOL``) that are hidden
+    (:func:`amblab.sim.modes.hidden_modes`) are left out and recorded in :attr:`hidden`; one
+    within ``CIRCLE_TOL`` of it that is excited or seen counts as a radius of 1 (refused:
+    not asymptotically stable, whatever the rounding); frozen states left out are recorded
+    in :attr:`frozen`.
+    """
+
+    def __init__(self, prog: Program, t_on_s: float) -> None:
+        self.prog = prog
+        self.t_on_s = float(t_on_s)
+        self.periodic = _has_angle(prog)
+        self.seen: list[tuple[np.ndarray, float]] = []
+        self.memo: dict[float, tuple[float, float, int, float]] = {}
+        self.hidden: list[dict] = []
+        self.frozen: dict[str, list[float]] = {}
+        #: (radius, speed, gates on, M, states) of the largest radius so far
+        self.best: tuple | None = None
+
+    def period(self, s: float) -> int:
+        """Ticks of the certified matrix at speed ``s``."""
+        return event_period_ticks(s, self.prog.dt)[0] if self.periodic else 1
+
+    def time(self, s: float, on: bool) -> float:
+        """The time [s] the matrix is read at (gates on, or a whole period before any)."""
+        if on:
+            return self.t_on_s
+        # gates-off check: the whole period must lie before every switch-on, so a periodic
+        # loop is run over [-(P + 1) dt, -dt] (a one-tick check at t = 0)
+        return -(self.period(s) + 1) * self.prog.dt if self.periodic else 0.0
+
+    def matrix(self, s: float, on: bool) -> tuple[np.ndarray, np.ndarray]:
+        """(M, states) at speed ``s``: the one-step matrix or the monodromy."""
+        if self.best is not None and self.best[1] == s and self.best[2] == on:
+            return self.best[3], self.best[4]
+        t = self.time(s, on)
+        if self.periodic:
+            return monodromy_matrix(self.prog, s, t, self.period(s))
+        m = one_step_matrix(self.prog, s, t)
+        return m, np.arange(m.shape[0])
+
+    def _radius(self, s: float, on: bool) -> float:
+        m, states = self.matrix(s, on)
+        if self.periodic:
+            n_frozen = len(self.prog.arrays["state0"]) - len(states) \
+                - len(counter_states(self.prog))
+            if n_frozen > 0:
+                self.frozen.setdefault(f"{n_frozen}", []).append(float(s))
+        for m_old, r_old in self.seen:  # a loop that does not depend on speed: one eig
+            if m_old.shape == m.shape and np.array_equal(m_old, m):
+                if self.best is None or r_old ** (1.0 / self.period(s)) > self.best[0]:
+                    self.best = (r_old ** (1.0 / self.period(s)), float(s), on, m, states)
+                return r_old
+        r = spectral_radius(m)  # block by block (amblab.block_eig)
+        if r >= 1.0 - CIRCLE_TOL:  # on or outside the unit circle: hidden modes left out
+            hid, refused = hidden_modes(self.prog, m, states, s, self.time(s, on),
+                                        self.period(s))
+            ev = block_eigvals(m)
+            keep = np.ones(len(ev), bool)
+            for h in hid:
+                lam = complex(*h["eigenvalue"])
+                keep &= np.abs(ev - lam) > CLUSTER_TOL * max(1.0, abs(lam))
+                keep &= np.abs(ev - np.conj(lam)) > CLUSTER_TOL * max(1.0, abs(lam))
+                self.hidden.append({**h, "speed_hz": float(s),
+                                    "gates": "on" if on else "off"})
+            r = float(np.max(np.abs(ev[keep]))) if np.any(keep) else 0.0
+            if refused:  # a marginal mode that is excited or seen: not asymptotically stable
+                r = max(r, 1.0)
+        self.seen.append((m, r))
+        if self.best is None or r ** (1.0 / self.period(s)) > self.best[0]:
+            self.best = (r ** (1.0 / self.period(s)), float(s), on, m, states)
+        return r
+
+    def __call__(self, s: float) -> tuple[float, float, int, float]:
+        s = float(s)
+        if s not in self.memo:
+            p = self.period(s)
+            r_on, r_off = self._radius(s, True), self._radius(s, False)
+            self.memo[s] = (r_on ** (1.0 / p), r_off ** (1.0 / p), p, r_on)
+        return self.memo[s]
+
+
+def conclude(radii: SpeedRadii, speeds: Sequence[float], *, raise_on_failure: bool,
+             channels: dict[str, list[str]] | None = None,
+             extra_notes: Sequence[str] = (), what: str = "") -> Certificate:
+    """The certificate of the radii at ``speeds``: limiting mode, notes, the error if unstable.
+
+    Parameters
+    ----------
+    radii : SpeedRadii
+    speeds : sequence of float
+        Speeds [Hz] (each evaluated by ``radii``).
+    raise_on_failure : bool
+        Raise :class:`UnstableDesignError` when a radius is >= 1.
+    channels : dict, optional
+        Signal name -> channel names for the limiting mode's channel.
+    extra_notes : sequence of str
+        Notes added (e.g. the adaptive grid's tolerance).
+    what : str
+        How the speeds were chosen (in the error message).
+    """
+    prog = radii.prog
+    speeds = np.unique(np.atleast_1d(np.asarray(speeds, float)))
+    vals = [radii(s) for s in speeds]
+    r_on = np.array([v[0] for v in vals])
+    r_off = np.array([v[1] for v in vals])
+    notes = linear_notes(prog)
+    for n, sp in radii.frozen.items():
+        notes.append(f"{n} states of angle-event blocks hold constant at "
+                     f"{', '.join(f'{x:g}' for x in sorted(set(sp))[:4])} Hz (no angle events "
+                     f"there, e.g. at a stop or below a minimum speed): left out as constant "
+                     f"inputs to the loop, not modes of it")
+    for h in radii.hidden:
+        notes.append(f"hidden mode at {h['speed_hz']:g} Hz (gates {h['gates']}): eigenvalue "
+                     f"{complex(*h['eigenvalue']):.9g} (|z| = {h['modulus']:.12f}, "
+                     f"x{h['multiplicity']}) of block(s) {', '.join(h['blocks'])}: {h['why']}; "
+                     f"left out of the spectral radius")
+    notes.extend(extra_notes)
+    cert = Certificate(speeds, r_on, r_off, bool(np.all(r_on < 1) and np.all(r_off < 1)),
+                       notes=notes, hidden=list(radii.hidden))
+    if radii.periodic:
+        cert.period_ticks = np.array([v[2] for v in vals], np.int64)
+        cert.spectral_radius_period = np.array([v[3] for v in vals])
+    sp, r = cert.worst
+    on = float(np.max(r_on)) >= float(np.max(r_off))
+    m, states = radii.matrix(sp, on)
+    try:
+        cert.limiting = limiting_mode(prog, m, states, sp, radii.time(sp, on),
+                                      radii.period(sp), channels)
+    except np.linalg.LinAlgError:  # pragma: no cover - eig failed on a degenerate block
+        cert.limiting = None
+    if raise_on_failure and not cert.stable:
+        which = "with the plug-ins on" if on else "before switch-on"
+        per = (" (per-tick equivalent of the monodromy over the angle-event period)"
+               if radii.periodic else "")
+        lim = f", limited by {cert.limiting.describe()}" if cert.limiting is not None else ""
+        err = UnstableDesignError(
+            f"stability certification failed {which}: spectral radius of the one-step matrix "
+            f"of the loop as implemented is {r:.9f} >= 1 at speed {sp:.7g} Hz "
+            f"(by {r - 1:.3g}){per}{lim}{what}; the design is not simulated")
+        err.certificate = cert  # the speeds, radii and limiting mode, for a caller
+        raise err
+    return cert
+
 
 def certify(prog: Program, speeds_hz: Sequence[float], *, t_on_s: float = 1e9,
-            raise_on_failure: bool = True) -> Certificate:
+            raise_on_failure: bool = True,
+            channels: dict[str, list[str]] | None = None) -> Certificate:
     """Certify the loop as implemented at frozen speeds (spectral radius of ``M`` < 1).
 
     Parameters
     ----------
     prog : Program
     speeds_hz : sequence of float
-        Frozen speeds [Hz] to check (e.g. a grid over the speed profile's range).
+        Frozen speeds [Hz] to check (e.g. a grid over the speed profile's range; a range
+        is certified without gaps by :func:`amblab.sim.certify_grid.certify_range`).
     t_on_s : float
         A time [s] after every plug-in switch-on (gates on); the gates-off loop is checked
         at ``t = 0``.
     raise_on_failure : bool
         Raise :class:`UnstableDesignError` when a radius is >= 1.
+    channels : dict, optional
+        Signal name -> channel names, to name the channel of the limiting mode.
 
     Returns
     -------
     Certificate
     """
-    speeds = np.atleast_1d(np.asarray(speeds_hz, float))
-    periodic = _has_angle(prog)
-    periods = [event_period_ticks(s, prog.dt)[0] if periodic else 1 for s in speeds]
-
-    seen: list[tuple[np.ndarray, float]] = []
-
-    def radius(s: float, t: float, p: int) -> float:
-        m = monodromy_matrix(prog, s, t, p)[0] if periodic else one_step_matrix(prog, s, t)
-        for m_old, r_old in seen:  # a loop that does not depend on speed: one eig is enough
-            if m_old.shape == m.shape and np.array_equal(m_old, m):
-                return r_old
-        r = spectral_radius(m)  # block by block (amblab.block_eig)
-        seen.append((m, r))
-        return r
-
-    r_on_p = np.array([radius(s, t_on_s, p) for s, p in zip(speeds, periods, strict=True)])
-    # gates-off check: the whole period must lie before every switch-on, so a periodic loop is
-    # run over [-(P + 1) dt, -dt] (a one-tick check at t = 0)
-    r_off_p = np.array([radius(s, -(p + 1) * prog.dt if periodic else 0.0, p)
-                        for s, p in zip(speeds, periods, strict=True)])
-    per = np.array(periods, float)
-    r_on, r_off = r_on_p ** (1.0 / per), r_off_p ** (1.0 / per)
-    cert = Certificate(speeds, r_on, r_off, bool(np.all(r_on < 1) and np.all(r_off < 1)),
-                       notes=linear_notes(prog))
-    if periodic:
-        cert.period_ticks = np.array(periods, np.int64)
-        cert.spectral_radius_period = r_on_p
-    if raise_on_failure and not cert.stable:
-        sp, r = cert.worst
-        which = "with the plug-ins on" if np.max(r_on) >= np.max(r_off) else "before switch-on"
-        per = (" (per-tick equivalent of the monodromy over the angle-event period)"
-               if periodic else "")
-        raise UnstableDesignError(
-            f"stability certification failed {which}: spectral radius of the one-step matrix "
-            f"of the loop as implemented is {r:.9f} >= 1 at speed {sp:g} Hz "
-            f"(by {r - 1:.3g}){per}; the design is not simulated")
-    return cert
+    return conclude(SpeedRadii(prog, t_on_s), speeds_hz, raise_on_failure=raise_on_failure,
+                    channels=channels)

@@ -1,0 +1,209 @@
+"""The speed profile's rate of change against the loop, before the run.
+
+The certificate is a *frozen-speed* one: the loop is stable at every constant speed of the
+range. A loop whose speed changes fast is a time-varying system the frozen certificate does
+not cover (switching between two stable frozen loops can diverge). Two stages:
+
+1. **The frozen-speed criterion** (a screen, per tick): the frozen certificate is taken to
+   cover a speed change when, within the loop's settling time ``T_s = 4 tau``
+   (``tau = -dt / ln r``, ``r`` the certified radius at that speed, interpolated on the
+   certificate's grid), the speed moves by at most ``FRACTION`` (10 %) of itself
+   (``|df/dt| <= FRACTION max(|f|, F_REF_HZ) / T_s``). This is the classical argument of
+   slowly varying systems (the frozen loop has settled before its parameters have moved
+   appreciably); the rigorous sufficient conditions (a frozen Lyapunov function whose change
+   per tick is bounded, Desoer 1969 / Khalil 2002 Sec. 9.6) were tried and are useless here:
+   the one-step matrices of AMB loops are strongly non-normal (the Kang & Tsao loop's
+   Lyapunov matrix has a norm of 1e9 even balanced), so they allow 1e-3 Hz/s.
+2. **The time-varying loop itself** over every stretch of the profile that fails the
+   screen: the transition of the linear(ized) loop as implemented, with the run's speed and
+   angle at each tick and exogenous inputs zero, from ``N_PROBES`` random states
+   (renormalized every ``RENORM_TICKS`` ticks; the product of the norm factors is the
+   growth of that state, a lower bound of the norm of the transition matrix), against the
+   same probes through the loop frozen at the stretch's first speed (a stable loop's
+   states can grow for a while without any speed change: non-normal transients). With
+   ``G`` the largest growth over the probes of the time-varying loop and ``G0`` the frozen
+   one's:
+
+   - ``G >= REFUSE_GROWTH`` (1e6) and ``G >= EXCESS * max(1, G0)``: refused,
+     :class:`~amblab.errors.UnstableDesignError` naming the stretch (times, speeds, the
+     profile segment), its rate and the allowed rate, and ``G``;
+   - ``G >= EXCESS * max(1, G0)`` (``EXCESS`` = 10: the speed change makes the loop grow
+     ten times more than the frozen loop over the same ticks): a
+     :class:`~amblab.errors.SpeedRateWarning` and a certificate note;
+   - otherwise a certificate note (checked, covered).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..errors import SpeedRateWarning, UnstableDesignError
+from .built import Program
+from .certify import Certificate, counter_states, linearized
+from .simulate import SimState, run_ticks
+
+__all__ = ["allowed_rate_hz_s", "fast_stretches", "stretch_growth", "check_speed_rate",
+           "FRACTION", "F_REF_HZ", "N_PROBES", "RENORM_TICKS", "REFUSE_GROWTH", "EXCESS",
+           "MAX_TICKS"]
+
+FRACTION = 0.1
+F_REF_HZ = 1.0
+N_PROBES = 2
+RENORM_TICKS = 500
+REFUSE_GROWTH = 1e6
+EXCESS = 10.0
+#: stretches are checked over at most this many ticks in all (beyond: a note, not checked)
+MAX_TICKS = 2_000_000
+
+
+def allowed_rate_hz_s(cert: Certificate, speed_hz: np.ndarray, dt: float) -> np.ndarray:
+    """The frozen-speed criterion's allowed rate [Hz/s] at each speed (see the module)."""
+    r = np.maximum(cert.spectral_radius, cert.spectral_radius_off)
+    rad = np.interp(speed_hz, cert.speeds_hz, r) if len(r) > 1 else np.full_like(speed_hz, r[0])
+    rad = np.clip(rad, 0.0, np.nextafter(1.0, 0.0))
+    with np.errstate(divide="ignore"):
+        tau = np.where(rad > 0, -dt / np.log(np.maximum(rad, 1e-300)), 0.0)
+    t_s = np.maximum(4.0 * tau, dt)
+    return FRACTION * np.maximum(np.abs(speed_hz), F_REF_HZ) / t_s
+
+
+def fast_stretches(speed_hz: np.ndarray, allowed: np.ndarray, dt: float,
+                   gap_ticks: int) -> list[tuple[int, int]]:
+    """Tick ranges ``[k0, k1)`` where the rate exceeds ``allowed`` (gaps shorter than
+    ``gap_ticks`` bridged)."""
+    if len(speed_hz) < 2:
+        return []
+    rate = np.abs(np.diff(speed_hz)) / dt
+    bad = rate > allowed[:-1]
+    if not np.any(bad):
+        return []
+    idx = np.flatnonzero(bad)
+    out = []
+    k0 = prev = int(idx[0])
+    for k in idx[1:]:
+        if k - prev > gap_ticks:
+            out.append((k0, prev + 2))
+            k0 = int(k)
+        prev = int(k)
+    out.append((k0, prev + 2))
+    return out
+
+
+def stretch_growth(prog: Program, k0: int, k1: int, speed, theta, speed_m, theta_m,
+                   seed: int = 0) -> float:
+    """Growth of the time-varying loop over ticks ``[k0, k1)`` (see the module), zero inputs."""
+    prog = linearized(prog)
+    x0 = prog.arrays["state0"]
+    skip = set(counter_states(prog).tolist())
+    lin = np.array([i for i in range(len(x0)) if i not in skip], np.int64)
+    exo_idx = (np.concatenate([prog.index(e) for e in prog.exogenous]).astype(np.int64)
+               if prog.exogenous else np.zeros(0, np.int64))
+    rng = np.random.default_rng(seed)
+    scratch = np.zeros(prog.scratch_size + 8)
+    best = 0.0
+    for _ in range(N_PROBES):
+        st = x0.copy()
+        st[lin] = rng.standard_normal(len(lin))
+        st[lin] /= np.linalg.norm(st[lin])
+        sim = SimState(st, np.zeros(prog.n_signals))
+        log_g = 0.0
+        for a in range(k0, k1, RENORM_TICKS):
+            b = min(a + RENORM_TICKS, k1)
+            n = b - a
+            run_ticks(prog, 0, n, a * prog.dt, sim, np.zeros((n, len(exo_idx))), exo_idx,
+                      speed[a:b], theta[a:b], speed_m[a:b], theta_m[a:b],
+                      np.zeros(0, np.int64), np.zeros((n, 0)), scratch, 0)
+            nrm = float(np.linalg.norm(sim.state[lin]))
+            if not np.isfinite(nrm) or nrm == 0.0:
+                return np.inf if not np.isfinite(nrm) else 0.0
+            log_g += np.log(nrm)
+            sim.state[lin] /= nrm
+        best = max(best, log_g)
+    return float(np.exp(min(best, 700.0)))
+
+
+def check_speed_rate(loop, cert: Certificate,
+                     segments: Sequence[tuple[float, float]] | None = None) -> list[str]:
+    """Check the run's speed profile against the certified loop (see the module).
+
+    Parameters
+    ----------
+    loop : amblab.runner.Loop
+        The built loop (its program, true and measured speed and angle at the ticks).
+    cert : Certificate
+        Its frozen-speed certificate; notes are appended to ``cert.notes``.
+    segments : sequence of (start_s, end_s), optional
+        The profile's segments, to name them (default: by time span).
+
+    Returns
+    -------
+    list of str
+        The warnings issued (also in ``loop.warnings``).
+
+    Raises
+    ------
+    UnstableDesignError
+        A stretch over which the time-varying loop grows by ``REFUSE_GROWTH`` or more.
+    """
+    prog = loop.program
+    dt = prog.dt
+    speed = np.asarray(loop.speed_hz, float)
+    if len(speed) < 2 or np.ptp(speed) == 0.0:
+        return []
+    theta = np.asarray(loop.theta_rad, float)
+    speed_m = speed if loop.speed_meas_hz is None else np.asarray(loop.speed_meas_hz, float)
+    theta_m = theta if loop.theta_meas_rad is None else np.asarray(loop.theta_meas_rad, float)
+    allowed = allowed_rate_hz_s(cert, speed, dt)
+    r_max = float(np.max(np.maximum(cert.spectral_radius, cert.spectral_radius_off)))
+    gap = int(min(max(4.0 * -1.0 / np.log(min(r_max, 1 - 1e-16)), 1.0), 1e5))
+    out: list[str] = []
+    budget = MAX_TICKS
+    for k0, k1 in fast_stretches(speed, allowed, dt, gap):
+        k1 = min(k1, len(speed))
+        rate = np.abs(np.diff(speed[k0:k1])) / dt
+        j = int(np.argmax(rate / allowed[k0:k1 - 1]))
+        where = (f"speed profile at t = {k0 * dt:.6g}..{k1 * dt:.6g} s "
+                 f"({speed[k0:k1].min():g}..{speed[k0:k1].max():g} Hz)")
+        if segments:
+            t_mid = (k0 + j) * dt
+            seg = [i for i, (a, b) in enumerate(segments) if a <= t_mid < b + 1e-12]
+            if seg:
+                where += f", speed.segment[{seg[0]}]"
+        what = (f"{where}: rate {rate[j]:.4g} Hz/s at {speed[k0 + j]:.4g} Hz, the frozen-speed "
+                f"certificate covers {allowed[k0 + j]:.4g} Hz/s there (10 % of the speed "
+                f"within the loop's settling time)")
+        if k1 - k0 > budget:
+            cert.notes.append(f"{what}; the time-varying loop was not checked over it "
+                              f"({k1 - k0} ticks, beyond the check's budget)")
+            continue
+        budget -= k1 - k0
+        g = stretch_growth(prog, k0, k1, speed, theta, speed_m, theta_m)
+        g0 = 1.0  # the frozen loop's growth only matters when the varying one grows
+        if g >= EXCESS:
+            ks = np.arange(len(speed)) - k0
+            g0 = stretch_growth(prog, k0, k1, np.full(len(speed), speed[k0]),
+                                theta[k0] + 2 * np.pi * speed[k0] * dt * ks,
+                                np.full(len(speed), speed_m[k0]),
+                                theta_m[k0] + 2 * np.pi * speed_m[k0] * dt * ks)
+        ref = EXCESS * max(1.0, g0)
+        if g >= REFUSE_GROWTH and g >= ref:
+            raise UnstableDesignError(
+                f"{what}; the loop as implemented, run over that stretch with the profile's "
+                f"speeds and zero inputs, grows a state by {g:.3g} (>= {REFUSE_GROWTH:g}; "
+                f"frozen at {speed[k0]:g} Hz: {g0:.3g}): "
+                f"the speed changes too fast for the design; the design is not simulated")
+        if g >= ref:
+            msg = (f"{what}; over it the time-varying loop grows a state by {g:.3g} with zero "
+                   f"inputs, the loop frozen at {speed[k0]:g} Hz by {g0:.3g}: the frozen-speed "
+                   f"certificate does not cover this profile")
+            warnings.warn(msg, SpeedRateWarning, stacklevel=2)
+            loop.warnings.append(msg)
+            out.append(msg)
+            cert.notes.append(msg)
+        else:
+            cert.notes.append(f"{what}; checked: the time-varying loop over it grows a state "
+                              f"by {g:.3g} with zero inputs (covered)")
+    return out
