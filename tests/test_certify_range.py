@@ -107,7 +107,7 @@ def test_unstable_pocket_missed_by_five_points_is_found(parts):
         certify_range(prog, 0.0, 200.0, t_on_s=1.0)
 
 
-def test_okada_20hz_design_unstable_near_190hz_on_a_150_210hz_ramp():
+def test_okada_20hz_design_unstable_near_190hz_on_a_150_210hz_ramp(parts):
     # the case: the angular RC designed at 20 Hz (N = 15) on a 150 -> 210 Hz ramp;
     # the five frozen speeds of the runner before are all stable, the adaptive grid finds an
     # unstable speed between them and names the angle RC block and the axis
@@ -131,6 +131,17 @@ def test_okada_20hz_design_unstable_near_190hz_on_a_150_210hz_ramp():
     assert 184.0 < sp < 193.0 and r >= 1.0
     # the monodromy at that speed, read again from the kernel, has a radius above 1
     assert max(SpeedRadii(loop.program, 0.1)(sp)[:2]) == r
+    # independent: the design's event reconstruction without the kernel (Okada Eq. 16-18
+    # closed over the event pattern) is unstable there, stable at the five speeds
+    p, _c1, m = parts
+    des = design_angular_rc(m, 20.0, 15)
+    c = err.value.certificate
+    i = int(np.argmax(c.spectral_radius))
+    revs = round(c.period_ticks[i] * sp * DT)
+    assert des.radius_per_rev(sp, m) == pytest.approx(
+        c.spectral_radius_period[i] ** (1.0 / revs), abs=1e-9)
+    assert des.radius_per_rev(sp, m) > 1
+    assert all(des.radius_per_rev(f, m) < 1 for f in np.linspace(150.0, 210.0, 5))
 
 
 def _hidden_loop(p, c1, b_hidden: float, c_hidden: float):

@@ -435,11 +435,9 @@ def conclude(radii: SpeedRadii, speeds: Sequence[float], *, raise_on_failure: bo
     sp, r = cert.worst
     on = float(np.max(r_on)) >= float(np.max(r_off))
     m, states = radii.matrix(sp, on)
-    try:
+    if m.size:  # a loop without states has no mode
         cert.limiting = limiting_mode(prog, m, states, sp, radii.time(sp, on),
                                       radii.period(sp), channels)
-    except np.linalg.LinAlgError:  # pragma: no cover - eig failed on a degenerate block
-        cert.limiting = None
     if raise_on_failure and not cert.stable:
         which = "with the plug-ins on" if on else "before switch-on"
         per = (" (per-tick equivalent of the monodromy over the angle-event period)"
