@@ -105,3 +105,31 @@ def test_saturation_clips_and_is_certified_as_identity():
                           "off)"]
     with pytest.raises(ConfigError, match="lo < hi"):
         CASES["saturation"]()[0].saturation("z", "u", lo=1.0, hi=1.0)
+
+
+def test_tvsos_twin_of_a_cascade_crowding_z_1_keeps_its_low_frequency_response():
+    """Six biquads with poles at radius 0.99978 (as the ROSS example's speed-following notch
+    filter): the twin at a frozen speed must equal the product of the sections' responses
+    (scipy.signal.freqz of each), which a product of the sections' polynomials loses."""
+    from scipy.signal import freqz
+
+    from amblab.sim import LoopBuilder
+    from amblab.sim.blocks.tv_sos import section_coefficients
+    from amblab.sim.lti import assemble_lti
+
+    dt, speed = 1e-4, 60.0
+    sections = [{"kind": "notch", "order": float(k), "rho": 0.99978, "beta": 0.99999}
+                for k in (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)]
+    b = LoopBuilder(dt)
+    b.signal("u", 1)
+    b.tv_sos("N", "u", "y", sections)
+    prog = b.build()
+    sys = assemble_lti(prog, speed, outputs=["y"])
+    for f_hz in (10.0, 45.0, 200.0):
+        z = np.exp(2j * np.pi * f_hz * dt)
+        ref = 1.0 + 0j
+        for row in prog.specs[0].data["sections"]:
+            num, den = section_coefficients(row, speed, dt)
+            ref *= freqz(num, den, worN=[2 * np.pi * f_hz * dt])[1][0]
+        got = complex(np.squeeze(sys(z)))
+        assert abs(got - ref) <= 1e-6 * abs(ref), (f_hz, got, ref)

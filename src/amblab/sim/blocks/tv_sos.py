@@ -115,15 +115,15 @@ class _TvSos(Block):
             yield Piece("tvsos", True, in_idx[ch:ch + 1], out_idx[ch:ch + 1], par, ipar, st0)
 
     def statespace(self, spec, ctx):
-        sys = None
+        # A series of per-section state spaces: the product of the sections' polynomials
+        # loses the low-frequency response of a cascade whose poles crowd z = 1.
+        one = None
         for row in spec.data["sections"]:
             num, den = section_coefficients(row, ctx.speed_hz, ctx.dt)
-            sec = control.tf(num, den, ctx.dt)
-            sys = sec if sys is None else sys * sec
+            sec = control.ss(control.tf(num, den, ctx.dt))
+            one = sec if one is None else sec * one
         w = ctx.width(spec.output)
-        one = control.ss(sys)
         return control.append(*([one] * w)) if w > 1 else one
-
 
     def emit_c(self, piece, cw):
         f = LAYOUT.unpack(piece)
