@@ -63,6 +63,29 @@ def test_wrong_types_name_the_field(name, path, value, field):
     _refused(_set(_example(name), path, value), field, build=True)
 
 
+@pytest.mark.parametrize(("path", "value", "field"), [
+    ("plant.bearing_nodes.0", {"a": 1}, "plant.bearing_nodes"),
+    ("plant.bearing_nodes", object(), "plant.bearing_nodes"),
+    ("plant.sensor_nodes", 0, "plant.sensor_nodes"),
+    ("plant.sensor_nodes.0", "zero", "plant.sensor_nodes"),
+    ("plant.sensor_nodes.0", float("inf"), "plant.sensor_nodes"),
+    ("plant.disk.0.width_m", -1.0, "plant.disk[0].width_m"),
+    ("plant.disk.0.width_m", object(), "plant.disk[0].width_m"),
+    ("plant.disk.0.outer_diameter_m", {"a": 1}, "plant.disk[0].outer_diameter_m"),
+    ("plant.disk.0.inner_diameter_m", "mbc500", "plant.disk[0].inner_diameter_m"),
+    ("plant.disk.0.node", "x", "plant.disk[0].node"),
+    ("plant.disk", 1e6, "plant.disk"),
+    ("plant.modes", float("-inf"), "plant.modes"),
+    ("plant.modes", "x", "plant.modes"),
+    ("plant.k_i", "x", "plant.k_i"),
+    ("plant.zeta", [1, 2], "plant.zeta"),
+])
+def test_ross_plant_tables_name_the_field(path, value, field):
+    """Mutations of the ross-amb-rotor plant table that ended in tracebacks inside the ROSS
+    bridge (15 of 1500 fuzz cases this session) are refused naming the field."""
+    _refused(_set(_example("ross-amb-rotor"), path, value), field, build=True)
+
+
 def test_plugin_checks_max_zone_must_be_a_zone_letter():
     d = _example("kang-tsao-2016-constant")
     d["plugin"][0]["checks"] = {"max_zone": 1}

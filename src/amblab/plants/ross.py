@@ -26,13 +26,15 @@ amblab's are [Hz] (``Omega = 2 pi speed_hz``).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import numbers
+from collections.abc import Iterable, Sequence
 from string import ascii_uppercase
 
 import control
 import numpy as np
 import scipy.linalg as sla
 
+from .. import validate
 from ..errors import ConfigError
 from .base import Plant
 from .planes import BearingPlane
@@ -98,10 +100,24 @@ class RossModel:
 
 def _nodes(rotor, nodes, name: str) -> list[int]:
     n_nodes = int(rotor.ndof // int(getattr(rotor, "number_dof", 4)))
+    if isinstance(nodes, str | bytes) or not isinstance(nodes, Iterable):
+        raise ConfigError(name, nodes, "a list of node numbers of the rotor")
+    nodes = list(nodes)
+    if not all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in nodes):
+        raise ConfigError(name, nodes, f"integer node numbers of the rotor in [0, {n_nodes - 1}]")
     out = [int(v) for v in nodes]
     if not out or any(v < 0 or v >= n_nodes for v in out):
         raise ConfigError(name, list(nodes), f"node numbers of the rotor in [0, {n_nodes - 1}]")
     return out
+
+
+def _per_bearing(value, nb: int, name: str, allowed: str) -> np.ndarray:
+    """One number, or one per bearing, as a float array of ``nb``."""
+    vals = value if isinstance(value, list | tuple | np.ndarray) else [value]
+    if not all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in vals) or \
+            len(vals) not in (1, nb):
+        raise ConfigError(name, value, allowed + f", one or {nb}")
+    return np.broadcast_to(np.asarray(vals, float), (nb,))
 
 
 def plant_from_ross(rotor, bearing_nodes: Sequence[int], sensor_nodes: Sequence[int] | None
@@ -143,15 +159,17 @@ def plant_from_ross(rotor, bearing_nodes: Sequence[int], sensor_nodes: Sequence[
     if len(sensors) != len(bearings):
         raise ConfigError("sensor_nodes", list(sensors), f"{len(bearings)} nodes, one per bearing")
     nb = len(bearings)
-    ki = np.broadcast_to(np.asarray(k_i, float), (nb,))
-    kx = np.broadcast_to(np.asarray(k_x, float), (nb,))
+    ki = _per_bearing(k_i, nb, "k_i", "non-zero finite force-current factors [N/A]")
+    kx = _per_bearing(k_x, nb, "k_x", "finite force-displacement factors >= 0 [N/m]")
     if not (np.all(np.isfinite(ki)) and np.all(ki != 0)):
         raise ConfigError("k_i", k_i, "non-zero finite force-current factors [N/A]")
     if not (np.all(np.isfinite(kx)) and np.all(kx >= 0)):
         raise ConfigError("k_x", k_x, "finite force-displacement factors >= 0 [N/m]")
-    if not (np.isfinite(zeta) and zeta >= 0):
-        raise ConfigError("zeta", zeta, "a modal damping ratio >= 0")
-    model = RossModel(rotor, int(modes))
+    zeta = validate.number(zeta, "zeta", lo=0.0, hi=10.0)  # modal damping ratio
+    if clearance_m is not None:
+        clearance_m = validate.number(clearance_m, "clearance_m", lo=0.0, lo_open=True,
+                                      hi=1.0, unit="m")
+    model = RossModel(rotor, validate.number(modes, "modes", lo=1, integer=True))
     nl = model.idx.size
     labels = [ascii_uppercase[j] if j < 26 else f"B{j}" for j in range(nb)]
     b_f = np.zeros((nl, 2 * nb))       # force at the bearing DOFs per unit current
@@ -238,27 +256,44 @@ def ross_preset(table: dict) -> Plant:
     except ImportError as exc:
         raise ScenarioError("plant.preset", "ross",
                             'ROSS installed: pip install "amblab[ross]"') from exc
-    n_el = int(num("elements"))
+    n_el = validate.number(table.get("elements"), "plant.elements", lo=1, hi=1000,
+                           integer=True, error=ScenarioError)
     steel = rs.Material(name="amblab_shaft", rho=num("rho_kg_m3", 7810.0),
                         E=num("e_pa", 211e9), G_s=num("g_pa", 81.2e9))
     shaft = [rs.ShaftElement(num("element_length_m"), idl=0.0, odl=num("diameter_m"),
                              material=steel, shear_effects=True, rotary_inertia=True,
                              gyroscopic=True) for _ in range(n_el)]
     disks = []
-    for i, d in enumerate(table.get("disk", [])):
+    disk_tables = table.get("disk", [])
+    if not isinstance(disk_tables, list) or len(disk_tables) > n_el + 1:
+        raise ScenarioError("plant.disk", disk_tables,
+                            f"a list of [[plant.disk]] tables (at most {n_el + 1})")
+    for i, d in enumerate(disk_tables):
+        f = f"plant.disk[{i}]"
         if not isinstance(d, dict) or not {"node", "width_m", "outer_diameter_m"} <= set(d):
-            raise ScenarioError(f"plant.disk[{i}]", d,
-                                "a table with node, width_m, outer_diameter_m")
-        disks.append(rs.DiskElement.from_geometry(
-            n=int(d["node"]), material=steel, width=float(d["width_m"]),
-            i_d=float(d.get("inner_diameter_m", table["diameter_m"])),
-            o_d=float(d["outer_diameter_m"])))
+            raise ScenarioError(f, d, "a table with node, width_m, outer_diameter_m")
+        extra_d = sorted(set(d) - {"node", "width_m", "inner_diameter_m", "outer_diameter_m"})
+        if extra_d:
+            raise ScenarioError(f"{f}.{extra_d[0]}", d[extra_d[0]],
+                                "one of node, width_m, inner_diameter_m, outer_diameter_m")
+        node = validate.number(d["node"], f"{f}.node", lo=0, hi=n_el, integer=True,
+                               error=ScenarioError)
+        width = validate.number(d["width_m"], f"{f}.width_m", lo=0.0, lo_open=True,
+                                hi=100.0, unit="m", error=ScenarioError)
+        i_d = validate.number(d.get("inner_diameter_m", num("diameter_m")),
+                              f"{f}.inner_diameter_m", lo=0.0, hi=100.0, unit="m",
+                              error=ScenarioError)
+        o_d = validate.number(d["outer_diameter_m"], f"{f}.outer_diameter_m", lo=i_d,
+                              lo_open=True, hi=100.0, unit="m", error=ScenarioError)
+        disks.append(rs.DiskElement.from_geometry(n=node, material=steel, width=width,
+                                                  i_d=i_d, o_d=o_d))
     rotor = rs.Rotor(shaft, disks, [])
     kw = {k: table[k] for k in ("k_i", "k_x", "clearance_m", "zeta") if k in table}
+    modes = validate.number(table.get("modes", 8), "plant.modes", lo=1, hi=4 * (n_el + 1),
+                            integer=True, error=ScenarioError)
     try:
         return plant_from_ross(rotor, table.get("bearing_nodes", [0, n_el]),
-                               table.get("sensor_nodes"), int(table.get("modes", 8)),
-                               name="ross rotor", **kw)
+                               table.get("sensor_nodes"), modes, name="ross rotor", **kw)
     except ConfigError as exc:
         raise ScenarioError(f"plant.{exc.field}", exc.value, exc.allowed) from None
 
