@@ -2,20 +2,10 @@
 
 from __future__ import annotations
 
-import os
-import sys
+import pytest
 
-# One BLAS thread for the suite (before numpy is imported; subprocesses inherit it): pytest
-# runs one test at a time, and OpenBLAS's threads on a busy 2-core machine made the small
-# complex Schur / SVD solves of designs and certificates up to 25x slower (notes/issue13.md).
-# A user's own setting is kept.
-if "numpy" not in sys.modules:
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-
-import pytest  # noqa: E402
-
-from _shootout import short_text  # noqa: E402
-from amblab.cli import main  # noqa: E402
+from _shootout import short_text
+from amblab.cli import main
 
 
 @pytest.fixture(scope="session")
