@@ -243,6 +243,35 @@ def saturation():
     return b, {"u": _noise(17, 2)}, 0.0, 0.0
 
 
+def touchdown():
+    b = LoopBuilder(DT)
+    b.signal("u", 3)
+    w = [[1e-3, 0.0, 0.0], [0.0, 1e-3, 0.0], [0.5e-3, 0.0, 0.5e-3], [0.0, -2e-3, 1e-3]]
+    b.touchdown("y", "u", w, clearance_m=[1.0, 1.0], planes=["A", "B"])
+    return b, {"u": _noise(18, 3)}, 0.0, 0.0
+
+
+def divergence():
+    b = LoopBuilder(DT)
+    b.signal("u", 2)
+    b.divergence("y", "u", bound=[1e3, 50.0], channels=["u.a", "u.b"], units=["V", "V"])
+    return b, {"u": _noise(19, 2)}, 0.0, 0.0
+
+
+def quantize():
+    b = LoopBuilder(DT)
+    b.signal("u", 2)
+    b.quantize("y", "u", bits=4, range_=[1.5, 4.0])   # channel 0 clipped, channel 1 not
+    return b, {"u": _noise(20, 2)}, 0.0, 0.0
+
+
+def slew():
+    b = LoopBuilder(DT)
+    b.signal("u", 2)
+    b.slew("y", "u", rate_per_s=[3000.0, np.inf])      # 0.3 per tick on channel 0
+    return b, {"u": _noise(21, 2)}, 0.0, 0.0
+
+
 CASES = {"plant": plant, "plant_speed_grid": plant_speed_grid, "plant_sparse": plant_sparse,
          "lti": lti, "lti_sparse": lti_sparse, "sched_sparse": sched_sparse,
          "sched_gain": sched_gain, "sum": sum_,
@@ -250,7 +279,8 @@ CASES = {"plant": plant, "plant_speed_grid": plant_speed_grid, "plant_sparse": p
          "resonator": resonator, "zpec_gain": zpec_gain, "gnf": gnf, "delay": delay,
          "modulate": modulate, "angle_lti": angle_lti, "angle_rc": angle_rc,
          "resonator_gated": resonator_gated, "angle_rc_mean": angle_rc_mean,
-         "saturation": saturation}
+         "saturation": saturation, "touchdown": touchdown, "divergence": divergence,
+         "quantize": quantize, "slew": slew}
 
 
 def kind_of(case: str) -> str:

@@ -448,6 +448,8 @@ class Results:
         }
         from .analysis.iso_verdicts import iso_verdicts
 
+        if isinstance(self.meta.get("stopped"), Mapping):  # a run a block stopped (stopped.py)
+            out["stopped"] = dict(self.meta["stopped"])
         iso = iso_verdicts(self)  # ISO 14839-2 / 21940-11 when meta["machine"] is declared
         if iso:
             out["iso"] = iso

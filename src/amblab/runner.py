@@ -47,8 +47,9 @@ from .analysis.tables import TABLES, compute_across_runs, compute_tables
 from .compare import comparison_table
 from .design_cache import DESIGN_CACHE, design_key, speed_signature
 from .design_model import design_table, plant_from_table
-from .errors import ScenarioError
+from .errors import ScenarioError, SimulationError
 from .guards import check_stabilized, design_errors
+from .limits import add_actuator, add_adc, add_checks
 from .loop_checks import check_zone, loop_report, loop_responses_source, zone_warning
 from .measurement import measured_speed_angle, sensor_gains
 from .plants.base import Plant
@@ -57,6 +58,7 @@ from .results import Results, Window
 from .scenario import Scenario, load_scenario, scenario_from_dict
 from .sim import LoopBuilder, Program, simulate
 from .sim.certify import MAX_PERIOD_TICKS, Certificate, certify
+from .stopped import stopped_results
 from .stabilizers.cross_feedback import report_speeds
 from .stabilizers.from_table import STABILIZERS
 from .user_systems import controller_table
@@ -115,6 +117,7 @@ class Loop:
     design_plant: Plant | None = None
     stability: StabilityReport | None = None
     warnings: list[str] = field(default_factory=list)
+    limits: dict = field(default_factory=dict)  # the physical limits in the loop (limits.py)
 
 
 def _disturbance_arrays(scn: Scenario, plant: Plant, speed: np.ndarray, theta: np.ndarray):
@@ -180,7 +183,7 @@ def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
     b = LoopBuilder(scn.dt_s)
     b.signal("d_out", p)
     b.signal("d_sens", p)
-    inputs = ["u"]
+    inputs = [add_actuator(b, scn.limits, "u", plant)]  # u, or u_amp after DAC/amplifier
     if plant.n_disturbance:
         b.signal("d_in", plant.n_disturbance)
         inputs.append("d_in")
@@ -202,7 +205,7 @@ def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
         b.sum("ym", [("y_s", 1.0), ("d_sens", 1.0)])
     if plant.estimates:  # performance estimated from the measured outputs (signal z_est)
         b.gain("Z_est", plant.estimate_matrix, u="ym", y="z_est")
-    b.sum("e", [("ym", -1.0)])
+    b.sum("e", [(add_adc(b, scn.limits, "ym", plant), -1.0)])  # ym, or ym_adc
     if callable(c1) and not isinstance(c1, control.LTI):
         c1_at = c1
         c1 = c1_at(float(np.mean(speed)))
@@ -252,9 +255,10 @@ def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
         b.sum(u_out, terms["control"])
     if scn.computation_delay_samples:  # the command computed at t_k is applied later
         b.delay("u", u_out, scn.computation_delay_samples)
+    used = add_checks(b, scn.limits, plant, scn.computation_delay_samples)
     loop = Loop(b.build(), plant, design, c1, exo, speed, theta, on_times, reports,
                 speed_m, theta_m, model)
-    loop.stability = stability
+    loop.stability, loop.limits = stability, used
     return loop
 
 
@@ -406,7 +410,8 @@ def run(scenario: Scenario | str, *, plant=None, controller=None,
 
 def _record_names(scn: Scenario, loop: Loop) -> list[str]:
     return scn.record or (["y", "ym", "u", "e"] + (["z"] if loop.plant.performance else [])
-                          + (["z_est"] if loop.plant.estimates else []))
+                          + (["z_est"] if loop.plant.estimates else [])
+                          + (["u_amp"] if "u_amp" in loop.program.signals else []))
 
 
 def _check_signals(scn: Scenario, loop: Loop) -> None:
@@ -439,6 +444,8 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
             "spectral_radius": cert.spectral_radius.tolist(),
             "spectral_radius_before_switch_on": cert.spectral_radius_off.tolist(),
         }
+        if cert.notes:  # what the certificate assumes (nonlinear blocks by their stand-ins)
+            meta["certificate"]["assumes"] = list(cert.notes)
     if loop.stability is not None:
         meta["stability"] = loop.stability.as_dict()
     if loop.warnings:
@@ -457,10 +464,17 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     if loop.plugin_reports:
         meta["plugin_reports"] = loop.plugin_reports
     record = _record_names(scn, loop)
+    meta["limits"] = loop.limits
     t0 = time.perf_counter()
-    out = simulate(loop.program, scn.n_steps, exo=loop.exo, speed_hz=loop.speed_hz,
-                   theta_rad=loop.theta_rad, speed_meas_hz=loop.speed_meas_hz,
-                   theta_meas_rad=loop.theta_meas_rad, record=record, progress=progress)
+    stopped = None
+    try:
+        out = simulate(loop.program, scn.n_steps, exo=loop.exo, speed_hz=loop.speed_hz,
+                       theta_rad=loop.theta_rad, speed_meas_hz=loop.speed_meas_hz,
+                       theta_meas_rad=loop.theta_meas_rad, record=record, progress=progress)
+    except SimulationError as exc:  # a stop: the results up to it, marked (amblab.stopped)
+        if getattr(exc, "partial", None) is None:
+            raise
+        stopped, out = exc, exc.partial
     wall = time.perf_counter() - t0
     meta["wall_s"] = wall
     meta["wall_ms_per_simulated_s"] = 1e3 * wall / scn.duration_s
@@ -468,7 +482,7 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     chans, units = {}, {}
     for name in record:
         w = out[name].shape[1]
-        if name in ("u", "u_c"):
+        if name in ("u", "u_c", "u_amp"):
             chans[name], units[name] = list(p.inputs), list(p.input_units)
         elif name == "d_in":
             chans[name], units[name] = list(p.disturbance_names), list(p.disturbance_units)
@@ -481,6 +495,8 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
         else:
             chans[name], units[name] = [f"{name}{i}" for i in range(w)], ["-"] * w
     windows = [Window(w.name, w.start_s, w.end_s) for w in scn.windows]
+    if stopped is not None:
+        stopped_results(stopped, scn, loop, out, meta, chans, units, windows)  # raises
     tables = {}
     conv = _convergence(out, loop, scn, chans)
     if conv:

@@ -18,6 +18,7 @@ from typing import Any
 from . import validate
 from .disturbances import SpeedProfile, disturbance_from_dict, profile_from_dict
 from .errors import ScenarioError
+from .limits import Limits, limits_from_dict
 from .measurement import Measurement, measurement_from_dict
 from .plants.base import Plant
 
@@ -48,11 +49,11 @@ MAX_PLUGINS = 32
 
 _TOP_KEYS = ("meta", "simulation", "plant", "stabilizer", "speed", "disturbance", "analysis",
              "plugin", "variant", "checks", "controller", "design_plant", "measurement",
-             "sweep")
+             "sweep", "limits")
 
 #: top-level keys a ``[[variant]]`` may replace (wholesale) for a side-by-side run
 VARIANT_KEYS = ("plant", "stabilizer", "speed", "disturbance", "plugin", "simulation",
-                "controller", "design_plant", "measurement")
+                "controller", "design_plant", "measurement", "limits")
 
 
 @dataclass
@@ -131,6 +132,9 @@ class Scenario:
         ``.toml`` file with a ``[capture]`` table) set beside the base run.
     balance_grade_mm_s : float or None
         ``[analysis] balance_grade_mm_s``: ISO 21940-11 grade to pass (plants with a mass).
+    limits : Limits
+        ``[limits]``: clearance / touchdown, amplifier, slew, ADC and DAC limits
+        (:mod:`amblab.limits`).
     """
 
     name: str
@@ -161,6 +165,7 @@ class Scenario:
     compress: bool = False
     compare_to: Path | None = None
     balance_grade_mm_s: float | None = None
+    limits: Limits = field(default_factory=Limits)
 
 
 def _table(d: Mapping, key: str, field_: str, required: bool = True) -> dict:
@@ -293,6 +298,7 @@ def scenario_from_dict(d: Mapping, *, text: str = "", base_dir: Path | None = No
     scn.computation_delay_samples = int(validate.table_number(
         sim, "computation_delay_samples", "simulation", 0, lo=0, hi=n - 1, integer=True))
     scn.max_zone, scn.compress = max_zone, compress
+    scn.limits = limits_from_dict(d.get("limits"))
     scn.variants = _variants(d, text, base_dir, label)
     ref = ana.get("reference_run")
     names = [label] + [v.label for v in scn.variants]

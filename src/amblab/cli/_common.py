@@ -10,13 +10,16 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["EXIT_OK", "EXIT_OS_ERROR", "EXIT_INPUT_ERROR", "EXIT_INTERRUPTED",
+__all__ = ["EXIT_OK", "EXIT_OS_ERROR", "EXIT_INPUT_ERROR", "EXIT_STOPPED", "EXIT_INTERRUPTED",
            "EXIT_TERMINATED", "Terminated", "sigterm_as_interrupt", "error", "silence_stdout",
            "examples_dir"]
 
 EXIT_OK = 0
 EXIT_OS_ERROR = 1
 EXIT_INPUT_ERROR = 2
+#: a block stopped the run (touchdown, divergence): the results up to the stop were written,
+#: marked "stopped" (amblab.stopped)
+EXIT_STOPPED = 3
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143  # 128 + SIGTERM
 

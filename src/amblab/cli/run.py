@@ -8,8 +8,9 @@ import sys
 import warnings
 from pathlib import Path
 
-from ..errors import ConfigError, StabilityWarning
-from ._common import EXIT_INPUT_ERROR, EXIT_OK, error, examples_dir, sigterm_as_interrupt
+from ..errors import ConfigError, SimulationError, StabilityWarning
+from ._common import (EXIT_INPUT_ERROR, EXIT_OK, EXIT_STOPPED, error, examples_dir,
+                      sigterm_as_interrupt)
 from .tables import format_report
 
 __all__ = ["add_parsers"]
@@ -82,6 +83,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", StabilityWarning)
                 results = run(scenario, progress=progress)
+        except SimulationError as exc:  # a stopped run: its results up to the stop, marked
+            if getattr(exc, "stop", None) is None:
+                raise
+            if getattr(exc, "results", None) is not None:
+                files = write_results(exc.results, out, plots=not args.no_plots)
+                if not args.quiet:
+                    print(f"amblab: the run stopped; results up to the stop in {out}: "
+                          f"{', '.join(files)}", file=sys.stderr)
+            error(str(exc) + ("" if getattr(exc, "results", None) is not None else
+                              " (stopped within its first two ticks: nothing written)"))
+            return EXIT_STOPPED
         finally:
             if progress is not None:
                 progress.close()

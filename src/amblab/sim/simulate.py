@@ -72,25 +72,35 @@ def run_ticks(prog: Program, k0: int, k1: int, t_base: float, sim: SimState, exo
                         info, check_every)
 
 
-def stop_error(prog: Program, status: int, info: np.ndarray, t_base: float = 0.0) -> Exception:
-    """The amblab error of a kernel stop (``status != 0``), naming the block and the time."""
+def stop_error(prog: Program, status: int, info: np.ndarray, t_base: float = 0.0,
+               speed_hz: float = 0.0) -> Exception:
+    """The amblab error of a kernel stop (``status != 0``), naming the block and the time.
+
+    The error carries ``exc.stop``: ``{"reason", "block", "t_s", "speed_hz", ...}`` (the
+    kind adds e.g. ``"plane"`` or ``"channel"``; a non-finite state adds ``"state"``).
+    """
     tick = int(info[0])
     t = t_base + tick * prog.dt
     if status == K.STATUS_NONFINITE:
-        where = ""
+        where, block, state = "", None, None
         i = int(info[2])
         for name, spans in prog.state_slices.items():
             pos = 0
             for a_, b_ in spans:
                 if a_ <= i < b_:
                     where = f" in block {name!r} (state {pos + i - a_})"
+                    block, state = name, pos + i - a_
                 pos += b_ - a_
-        return SimulationError(
-            f"the loop state became non-finite by t = {t:.6g} s (tick {tick}){where}: the loop "
-            "as simulated is unstable; certify the design before simulating")
+        exc = SimulationError(
+            f"the loop state became non-finite by t = {t:.6g} s (tick {tick}, speed "
+            f"{speed_hz:.6g} Hz){where}: the loop as simulated is unstable; certify the "
+            "design before simulating")
+        exc.stop = {"reason": "non-finite", "block": block, "state": state, "t_s": t,
+                    "speed_hz": float(speed_hz)}
+        return exc
     piece = int(info[1])
     spec = prog.specs[prog.piece_spec[piece]]
-    return BLOCKS[spec.kind].error(status, info[2:K.INFO_SIZE - 1], spec.name, t)
+    return BLOCKS[spec.kind].stop_error(spec, status, info[2:K.INFO_SIZE - 1], t, speed_hz)
 
 
 def _choose_kernel(prog: Program, kernel: str, n_steps: int, exo_idx, rec_idx):
@@ -173,7 +183,11 @@ def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | Non
     Raises
     ------
     SimulationError
-        If the state becomes non-finite (an unstable loop), naming the time.
+        If the state becomes non-finite (an unstable loop) or a block stops the run (a
+        touchdown, :class:`~amblab.errors.TouchdownError`; a diverged signal), naming the
+        block, the time and the speed. It carries ``exc.stop`` (the stop record, see
+        :func:`stop_error`) and ``exc.partial``: the recorded signals (and ``"t_s"``) of the
+        ticks before the stop, the same dict this function returns for a whole run.
     """
     n_steps = int(n_steps)
     if n_steps < 1:
@@ -234,8 +248,12 @@ def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | Non
             status = spec(k, k1, prog.dt, 0.0, st.sig, st.state, a["par"], a["ipar"],
                           a["in_idx"], a["out_idx"], exo_arr, speed, theta, speed_m, theta_m,
                           rec, scratch, np.zeros(K.SHARED_SIZE), info, CHECK_EVERY)
-        if status != K.STATUS_OK:
-            raise stop_error(prog, status, info)
+        if status != K.STATUS_OK:  # the record up to the last whole tick travels with it
+            tick = int(info[0])
+            exc = stop_error(prog, status, info, speed_hz=float(speed[tick]))
+            exc.partial = {name: rec[:tick, a_:b_] for name, (a_, b_) in rec_slices.items()}
+            exc.partial["t_s"] = np.arange(tick) * prog.dt
+            raise exc
         k = k1
         if progress is not None:
             progress(k, n_steps)

@@ -25,6 +25,7 @@ import numpy as np
 from scipy.linalg import matrix_balance, schur
 
 from ..analysis.iso import iso_zone
+from ..sim.certify import linearized
 from ..sim.program import Program
 from ..sim.simulate import SimState, run_ticks
 
@@ -65,6 +66,7 @@ def tick_maps(prog: Program, speed_hz: float, t_s: float, u: str = "d_sens",
     y : str
         Output signal.
     """
+    prog = linearized(prog)  # nonlinear blocks (limits, checks) by their linear stand-ins
     n = len(prog.arrays["state0"])
     exo_names = list(prog.exogenous)
     widths = [prog.width(e) for e in exo_names]

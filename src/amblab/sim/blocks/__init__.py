@@ -33,6 +33,10 @@ KINDS = (
     "angle_rc",
     "delay",
     "saturation",
+    "touchdown",
+    "divergence",
+    "quantize",
+    "slew",
 )
 
 

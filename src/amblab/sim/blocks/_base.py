@@ -316,6 +316,15 @@ class Block:
         return SimulationError(f"block {name!r} stopped the run at t = {t_s:.6g} s "
                                f"(status {status}, info {info.tolist()})")
 
+    def stop_error(self, spec: BlockSpec, status: int, info: np.ndarray, t_s: float,
+                   speed_hz: float) -> Exception:
+        """The error of a stop with its record ``exc.stop`` (JSON-able: ``reason``, ``block``,
+        ``t_s``, ``speed_hz`` and what the kind adds, e.g. ``plane`` or ``channel``)."""
+        exc = self.error(status, info, spec.name, t_s)
+        exc.stop = {"reason": f"status {status}", "block": spec.name, "t_s": float(t_s),
+                    "speed_hz": float(speed_hz)}
+        return exc
+
     # -- C ------------------------------------------------------------------------------------
     def emit_c(self, piece: Piece, cw) -> None:
         """Write the piece's C99 step into a :class:`amblab.codegen.cwriter.CWriter`."""

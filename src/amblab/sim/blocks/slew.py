@@ -1,0 +1,97 @@
+"""``slew``: a slew-rate limit ``|y[k] - y[k-1]| <= rate dt`` per channel (an amplifier's).
+
+``y[k] = y[k-1] + clip(u[k] - y[k-1], -rate dt, rate dt)``, ``y[-1] = 0``: the output follows
+the input at most ``rate`` units per second (e.g. V/s of an amplifier's output voltage).
+
+Nonlinear: certification and the python-control twin take it as the identity (slew limit
+off; its state, the last output, is then ``u[k-1]`` and enters nothing).
+"""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+
+from ...errors import ConfigError
+from ._base import Block, BlockSpec, Layout, Piece
+
+__all__ = ["BLOCK", "add"]
+
+LAYOUT = Layout(ints=("active",), floats=("step",), states=("last",))
+_ACT, _STEP = LAYOUT.at("active"), LAYOUT.at("step")
+
+
+def add(b, y: str, u: str, rate_per_s) -> None:
+    """``y`` follows ``u`` at most ``rate_per_s`` units per second (one or per channel, > 0,
+    ``inf``: no limit)."""
+    r = np.atleast_1d(np.asarray(rate_per_s, float))
+    if r.ndim != 1 or np.any(np.isnan(r)) or np.any(r <= 0):
+        raise ConfigError(f"slew {y}.rate_per_s", rate_per_s,
+                          "rates > 0 per second (one or per channel)")
+    b._add(BlockSpec("slew", f"slew:{y}", [u], y, {"rate": r}))
+
+
+def output(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, scratch,
+           shared, info, dt):
+    act = ipar[q0 + _ACT]
+    m0 = p0 + ipar[q0 + _STEP]
+    for i in range(no):
+        x = sig[in_idx[i0 + i]]
+        if act:
+            last = state[s0 + i]
+            d = x - last
+            if d > par[m0 + i]:
+                x = last + par[m0 + i]
+            elif d < -par[m0 + i]:
+                x = last - par[m0 + i]
+        state[s0 + i] = x
+        sig[out_idx[o0 + i]] = x
+    return 0
+
+
+class _Slew(Block):
+    kind = "slew"
+    method = "slew"
+    opcode = 19
+    linear = False
+    linear_note = "treated as the identity (slew-rate limit off)"
+    layout = LAYOUT
+    add = staticmethod(add)
+    output = staticmethod(output)
+
+    def check_inputs(self, spec, in_widths, out_width):
+        if len(spec.data["rate"]) not in (1, out_width):
+            raise ConfigError(f"{spec.name}.rate_per_s", spec.data["rate"].tolist(),
+                              f"one rate or {out_width} (one per channel)")
+
+    def lower(self, spec, in_idx, out_idx, dt):
+        w = len(in_idx)
+        par, ipar, st0 = LAYOUT.pack(active=1, step=np.broadcast_to(spec.data["rate"], w) * dt,
+                                     last=np.zeros(w))
+        yield Piece("slew", True, in_idx, out_idx, par, ipar, st0)
+
+    def linearized(self, piece):
+        ipar = piece.ipar.copy()
+        ipar[_ACT] = 0
+        return Piece(piece.kind, piece.feed, piece.inputs, piece.outputs, piece.par, ipar,
+                     piece.state0)
+
+    def statespace(self, spec, ctx):
+        w = ctx.width(spec.output)
+        return control.ss([], [], [], np.eye(w), ctx.dt)
+
+    def emit_c(self, piece, cw):
+        f = LAYOUT.unpack(piece)
+        cw.out("amb_real v, d;")
+        for i in range(len(piece.outputs)):
+            m = float(f["step"][i])
+            lines = [f"v = {cw.i(i)};"]
+            if m < np.inf:
+                lines += [f"d = v - {cw.x(i)};",
+                          f"if (d > {cw.lit(m)}) v = {cw.x(i)} + {cw.lit(m)};",
+                          f"else if (d < -{cw.lit(m)}) v = {cw.x(i)} - {cw.lit(m)};"]
+                cw.flop(2)
+            cw.out(lines + [f"{cw.x(i)} = v;", f"{cw.o(i)} = v;"])
+
+
+BLOCK = _Slew()
