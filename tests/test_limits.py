@@ -202,13 +202,15 @@ def test_amplifier_limit_clips_the_command_the_plant_gets():
 
 
 def test_unbalance_of_1e6_volts_stops_naming_the_channel():
-    """Finding: an unbalance of 1e6 V exited 0. Now: diverged at t = 0 on y.XT."""
+    """Finding: an unbalance of 1e6 V exited 0. Now: diverged at t = 0, the LQGi's first
+    command on XT beyond the 1e6 V bound (the MBC500's sources give no air gap)."""
     d = _mbc(0.1)
     d["disturbance"][0]["amplitude"] = 1e6
-    with pytest.raises(SimulationError, match=r"y\.XT .* beyond 1e\+03 V at t = 0 s "
+    with pytest.raises(SimulationError, match=r"u\.uXT .* beyond 1e\+06 V at t = 0 s "
                                               r"\(speed 200 Hz") as exc:
         amblab.run(d)
-    assert exc.value.stop["channel"] == "y.XT" and exc.value.stop["speed_hz"] == 200.0
+    assert exc.value.stop["channel"] == "u.uXT" and exc.value.stop["speed_hz"] == 200.0
+    assert getattr(exc.value, "results", None) is None   # stopped at its first tick
 
 
 def _destabilized(d: dict) -> dict:

@@ -15,7 +15,7 @@ by a scenario's ``[limits]`` table (SI units in the names)::
     adc_range = 10.0
     dac_bits = 12                 # command DAC: bits and half range of u
     dac_range = 10.0
-    diverged_above = { V = 1e3 }  # divergence bounds by unit (defaults DIVERGED_ABOVE)
+    diverged_above = { V = 1e4 }  # divergence bounds by unit (defaults DIVERGED_ABOVE)
 
 Each number may be one value or one per channel (per plane for ``clearance_m``). The
 computation delay of whole samples is ``[simulation] computation_delay_samples`` (a ``delay``
@@ -46,9 +46,11 @@ from .sim.blocks.quantize import MAX_BITS
 __all__ = ["Limits", "limits_from_dict", "add_adc", "add_actuator", "add_checks",
            "DIVERGED_ABOVE", "DIVERGED_ABOVE_OTHER", "TOUCHDOWN_MODES", "LIMIT_KEYS"]
 
-#: divergence bounds by unit: no AMB sensor or command signal reaches 1 kV, no coil 10 kA, no
-#: rotor moves a metre (1000 x any air gap); a loop beyond them has diverged
-DIVERGED_ABOVE = {"V": 1e3, "A": 1e4, "m": 1.0, "rad": 1.0}
+#: divergence bounds by unit: no coil carries 10 kA, no rotor moves a metre (1000 x any air
+#: gap) or turns a radian; signals in V get 1e6 V, 1000 x the largest command of the shipped
+#: examples (the Xu (2017) preset's controller units, k_s = 1.5e7 V/m, reach 6.4e3 V): a loop
+#: beyond them has diverged
+DIVERGED_ABOVE = {"V": 1e6, "A": 1e4, "m": 1.0, "rad": 1.0}
 #: the bound of a channel in any other unit
 DIVERGED_ABOVE_OTHER = 1e9
 TOUCHDOWN_MODES = ("stop", "off")
