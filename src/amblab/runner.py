@@ -58,9 +58,9 @@ from .results import Results, Window
 from .scenario import Scenario, load_scenario, scenario_from_dict
 from .sim import LoopBuilder, Program, simulate
 from .sim.certify import MAX_PERIOD_TICKS, Certificate, certify
-from .stopped import stopped_results
 from .stabilizers.cross_feedback import report_speeds
 from .stabilizers.from_table import STABILIZERS
+from .stopped import stopped_results
 from .user_systems import controller_table
 
 __all__ = ["run", "build_loop", "Loop", "resolve_plant", "PLUGINS"]

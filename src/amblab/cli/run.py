@@ -9,8 +9,14 @@ import warnings
 from pathlib import Path
 
 from ..errors import ConfigError, SimulationError, StabilityWarning
-from ._common import (EXIT_INPUT_ERROR, EXIT_OK, EXIT_STOPPED, error, examples_dir,
-                      sigterm_as_interrupt)
+from ._common import (
+    EXIT_INPUT_ERROR,
+    EXIT_OK,
+    EXIT_STOPPED,
+    error,
+    examples_dir,
+    sigterm_as_interrupt,
+)
 from .tables import format_report
 
 __all__ = ["add_parsers"]
