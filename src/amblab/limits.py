@@ -143,6 +143,16 @@ def _by_unit(vals: list[float] | None, units: list[str], unit: str, fld: str,
     return out
 
 
+def _volt_amp(lim: Limits, key_v: str, key_a: str, units: list[str]) -> np.ndarray | None:
+    """Per-input limits from a key on the inputs in V and one on those in A (inf elsewhere)."""
+    out = None
+    for key, unit in ((key_v, "V"), (key_a, "A")):
+        h = _by_unit(getattr(lim, key), units, unit, f"limits.{key}", np.inf)
+        if h is not None:
+            out = h if out is None else np.minimum(out, h)
+    return out
+
+
 def add_adc(b, lim: Limits, ym: str, plant) -> str:
     """The sensor ADC on ``ym`` (if ``adc_bits``): the signal the controller reads."""
     if lim.adc_bits is None:
@@ -160,18 +170,8 @@ def add_actuator(b, lim: Limits, u: str, plant) -> str:
         rng = _per_channel(lim.dac_range, len(units), "limits.dac_range", "control input")
         b.quantize("u_dac", sig, bits=lim.dac_bits, range_=rng)
         sig = "u_dac"
-    hi = None
-    for vals, unit, key in ((lim.amp_voltage_v, "V", "amp_voltage_v"),
-                            (lim.amp_current_a, "A", "amp_current_a")):
-        h = _by_unit(vals, units, unit, f"limits.{key}", np.inf)
-        if h is not None:
-            hi = h if hi is None else np.minimum(hi, h)
-    rate = None
-    for vals, unit, key in ((lim.slew_v_per_s, "V", "slew_v_per_s"),
-                            (lim.slew_a_per_s, "A", "slew_a_per_s")):
-        r = _by_unit(vals, units, unit, f"limits.{key}", np.inf)
-        if r is not None:
-            rate = r if rate is None else np.minimum(rate, r)
+    hi = _volt_amp(lim, "amp_voltage_v", "amp_current_a", units)
+    rate = _volt_amp(lim, "slew_v_per_s", "slew_a_per_s", units)
     if sig == u and hi is None and rate is None:
         return u
     if hi is not None:

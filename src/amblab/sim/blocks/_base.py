@@ -298,9 +298,33 @@ class Block:
             out.extend(range(a, b))
         return out
 
+    #: a nonlinear kind's integer layout field that switches its nonlinearity on (1) / off
+    #: (0): the default linear stand-in is the piece with it 0 (e.g. a saturation's limits off)
+    switch_field: str = ""
+
     def linearized(self, piece: Piece) -> Piece:
-        """The piece as certification runs it (a nonlinear block: its linear stand-in)."""
-        return piece
+        """The piece as certification runs it (a nonlinear block: its linear stand-in; by
+        default the piece with :attr:`switch_field` 0)."""
+        if not self.switch_field:
+            return piece
+        ipar = piece.ipar.copy()
+        ipar[self.layout.at(self.switch_field)] = 0
+        return Piece(piece.kind, piece.feed, piece.inputs, piece.outputs, piece.par, ipar,
+                     piece.state0)
+
+    def one_or_per_channel(self, spec: BlockSpec, key: str, width: int) -> None:
+        """:class:`ConfigError` unless ``spec.data[key]`` has 1 or ``width`` entries."""
+        if len(spec.data[key]) not in (1, width):
+            raise ConfigError(f"{spec.name}.{key}", np.asarray(spec.data[key]).tolist(),
+                              f"one value or {width} (one per channel)")
+
+    @staticmethod
+    def identity_twin(spec: BlockSpec, ctx: LtiContext):
+        """The identity of the block's width (the twin of a limit taken off)."""
+        import control
+
+        w = ctx.width(spec.output)
+        return control.ss([], [], [], np.eye(w), ctx.dt)
 
     # -- python-control twin ------------------------------------------------------------------
     def statespace(self, spec: BlockSpec, ctx: LtiContext):

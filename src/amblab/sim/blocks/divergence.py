@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import control
 import numpy as np
 
 from ...errors import ConfigError, SimulationError
@@ -72,6 +71,7 @@ class _Divergence(Block):
     linear = False
     linear_note = "the identity with the divergence stop off"
     layout = LAYOUT
+    switch_field = "active"
     add = staticmethod(add)
     output = staticmethod(output)
 
@@ -80,9 +80,7 @@ class _Divergence(Block):
         for key in ("channels", "units"):
             if spec.data[key] and len(spec.data[key]) != w:
                 raise ConfigError(f"{spec.name}.{key}", spec.data[key], f"{w} names")
-        if len(spec.data["bound"]) not in (1, w):
-            raise ConfigError(f"{spec.name}.bound", spec.data["bound"].tolist(),
-                              f"one bound or {w} (one per channel)")
+        self.one_or_per_channel(spec, "bound", w)
 
     def out_width(self, spec, in_width):
         total, i = 0, 0
@@ -96,15 +94,7 @@ class _Divergence(Block):
                                      bound=np.broadcast_to(spec.data["bound"], len(in_idx)))
         yield Piece("divergence", True, in_idx, out_idx, par, ipar, st0)
 
-    def linearized(self, piece):
-        ipar = piece.ipar.copy()
-        ipar[_ACT] = 0
-        return Piece(piece.kind, piece.feed, piece.inputs, piece.outputs, piece.par, ipar,
-                     piece.state0)
-
-    def statespace(self, spec, ctx):
-        w = ctx.width(spec.output)
-        return control.ss([], [], [], np.eye(w), ctx.dt)
+    statespace = staticmethod(Block.identity_twin)
 
     def stop_error(self, spec, status, info, t_s, speed_hz):
         i = int(info[0])

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 
-import control
 import numpy as np
 
 from ...errors import ConfigError
@@ -78,13 +77,12 @@ class _Quantize(Block):
     linear = False
     linear_note = "treated as the identity (quantization off)"
     layout = LAYOUT
+    switch_field = "active"
     add = staticmethod(add)
     output = staticmethod(output)
 
     def check_inputs(self, spec, in_widths, out_width):
-        if len(spec.data["range"]) not in (1, out_width):
-            raise ConfigError(f"{spec.name}.range", spec.data["range"].tolist(),
-                              f"one range or {out_width} (one per channel)")
+        self.one_or_per_channel(spec, "range", out_width)
 
     def lower(self, spec, in_idx, out_idx, dt):
         w = len(in_idx)
@@ -94,15 +92,7 @@ class _Quantize(Block):
                                      nmax=np.full(w, half - 1.0))
         yield Piece("quantize", True, in_idx, out_idx, par, ipar, st0)
 
-    def linearized(self, piece):
-        ipar = piece.ipar.copy()
-        ipar[_ACT] = 0
-        return Piece(piece.kind, piece.feed, piece.inputs, piece.outputs, piece.par, ipar,
-                     piece.state0)
-
-    def statespace(self, spec, ctx):
-        w = ctx.width(spec.output)
-        return control.ss([], [], [], np.eye(w), ctx.dt)
+    statespace = staticmethod(Block.identity_twin)
 
     def emit_c(self, piece, cw):
         f = LAYOUT.unpack(piece)

@@ -6,7 +6,6 @@ and :attr:`amblab.sim.certify.Certificate.notes` says so.
 
 from __future__ import annotations
 
-import control
 import numpy as np
 
 from ...errors import ConfigError
@@ -64,14 +63,13 @@ class _Saturation(Block):
     linear = False
     linear_note = "treated as the identity (saturation off)"
     layout = LAYOUT
+    switch_field = "active"
     add = staticmethod(add)
     output = staticmethod(output)
 
     def check_inputs(self, spec, in_widths, out_width):
         for key in ("lo", "hi"):
-            if len(spec.data[key]) not in (1, out_width):
-                raise ConfigError(f"{spec.name}.{key}", spec.data[key].tolist(),
-                                  f"one limit or {out_width} (one per channel)")
+            self.one_or_per_channel(spec, key, out_width)
 
     def lower(self, spec, in_idx, out_idx, dt):
         w = len(in_idx)
@@ -79,15 +77,7 @@ class _Saturation(Block):
                                      hi=np.broadcast_to(spec.data["hi"], w))
         yield Piece("saturation", True, in_idx, out_idx, par, ipar, st0)
 
-    def linearized(self, piece):
-        ipar = piece.ipar.copy()
-        ipar[_ACT] = 0
-        return Piece(piece.kind, piece.feed, piece.inputs, piece.outputs, piece.par, ipar,
-                     piece.state0)
-
-    def statespace(self, spec, ctx):
-        w = ctx.width(spec.output)
-        return control.ss([], [], [], np.eye(w), ctx.dt)
+    statespace = staticmethod(Block.identity_twin)
 
 
     def emit_c(self, piece, cw):

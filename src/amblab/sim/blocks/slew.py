@@ -9,7 +9,6 @@ off; its state, the last output, is then ``u[k-1]`` and enters nothing).
 
 from __future__ import annotations
 
-import control
 import numpy as np
 
 from ...errors import ConfigError
@@ -56,13 +55,12 @@ class _Slew(Block):
     linear = False
     linear_note = "treated as the identity (slew-rate limit off)"
     layout = LAYOUT
+    switch_field = "active"
     add = staticmethod(add)
     output = staticmethod(output)
 
     def check_inputs(self, spec, in_widths, out_width):
-        if len(spec.data["rate"]) not in (1, out_width):
-            raise ConfigError(f"{spec.name}.rate_per_s", spec.data["rate"].tolist(),
-                              f"one rate or {out_width} (one per channel)")
+        self.one_or_per_channel(spec, "rate", out_width)
 
     def lower(self, spec, in_idx, out_idx, dt):
         w = len(in_idx)
@@ -70,15 +68,7 @@ class _Slew(Block):
                                      last=np.zeros(w))
         yield Piece("slew", True, in_idx, out_idx, par, ipar, st0)
 
-    def linearized(self, piece):
-        ipar = piece.ipar.copy()
-        ipar[_ACT] = 0
-        return Piece(piece.kind, piece.feed, piece.inputs, piece.outputs, piece.par, ipar,
-                     piece.state0)
-
-    def statespace(self, spec, ctx):
-        w = ctx.width(spec.output)
-        return control.ss([], [], [], np.eye(w), ctx.dt)
+    statespace = staticmethod(Block.identity_twin)
 
     def emit_c(self, piece, cw):
         f = LAYOUT.unpack(piece)

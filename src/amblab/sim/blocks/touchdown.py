@@ -89,6 +89,7 @@ class _Touchdown(Block):
     linear_note = ("the planes' displacements (linear) with the touchdown stop off: the "
                    "certificate is the loop inside the clearance")
     layout = LAYOUT
+    switch_field = "active"
     add = staticmethod(add)
     output = staticmethod(output)
 
@@ -102,12 +103,6 @@ class _Touchdown(Block):
         c = spec.data["c"]
         par, ipar, st0 = LAYOUT.pack(active=1, planes=len(c), w=spec.data["W"], c2=c * c)
         yield Piece("touchdown", True, in_idx, out_idx, par, ipar, st0)
-
-    def linearized(self, piece):
-        ipar = piece.ipar.copy()
-        ipar[_ACT] = 0
-        return Piece(piece.kind, piece.feed, piece.inputs, piece.outputs, piece.par, ipar,
-                     piece.state0)
 
     def statespace(self, spec, ctx):
         return control.ss([], [], [], spec.data["W"], ctx.dt)
