@@ -90,6 +90,15 @@ def test_touchdown_with_an_oversize_unbalance_names_plane_time_and_speed():
     assert len(part.time_s) == k and part.meta["stopped"]["plane"] == "end 1"
     np.testing.assert_array_equal(part.signals["y"], free.signals["y"][:k])
     assert part.summary()["stopped"]["t_s"] == stop["t_s"]
+    from matplotlib.figure import Figure
+
+    from amblab.plots.orbit import draw_orbit
+
+    fig = Figure()
+    draw_orbit(fig, part, plane)   # the touchdown marked at the last sample before it
+    marks = [ln for ax in fig.axes for ln in ax.lines if ln.get_label() == "touchdown"]
+    assert len(marks) == 1 and np.hypot(*marks[0].get_data()) == pytest.approx(
+        r[k - 1] * 1e6, rel=1e-9)   # drawn in um
 
 
 def test_touchdown_block_on_a_spiral_stops_at_the_analytic_time():

@@ -113,11 +113,23 @@ def draw_orbit(fig: Figure, results: RunLike, plane: BearingPlane, unit: str = "
             k = int(np.argmax(r))
             ax.plot(x[k] * factor, y[k] * factor, "o", ms=5, color=_COLORS[i], mfc="none",
                     label="D_max" if i == 0 else None)
+            stop = (res.meta or {}).get("stopped") or {}
+            if stop.get("plane") == p.name and win.start_s <= res.time_s[-1] <= win.end_s:
+                # the run stopped on this plane: its last sample before the touchdown
+                xe, ye = p.evaluate(res.signals, res.channels, slice(len(res.time_s) - 1, None))
+                ax.plot(xe[0] * factor, ye[0] * factor, "X", ms=8, color="tab:red",
+                        label="touchdown")
+                touch = (f"touchdown at t = {stop['t_s']:.4g} s, "
+                         f"{stop['speed_hz']:.4g} Hz (X)")
+            else:
+                touch = None
             text = f"{r[k] * factor:.3g} {shown}"
             if clearance:
                 zone = displacement_zone(float(r[k]), clearance)
                 text += f" = {r[k] / clearance:.2f} C_min (zone {zone})"
             dmax.append(text if len(runs) == 1 else f"{_label(res, 'run')} {text}")
+            if touch:
+                dmax.append(touch)
         if clearance and not zoom:
             c = clearance * factor
             phi = np.linspace(0, 2 * np.pi, 361)
