@@ -268,3 +268,25 @@ def test_bad_limits_are_refused_naming_the_field(limits, field):
     with pytest.raises(ScenarioError) as exc:
         amblab.run(d)
     assert exc.value.field == field
+
+
+def test_mbc500_limits_example_chain_is_dac_amplifier_slew():
+    """The shipped example (shortened): u_amp = slew(clip(DAC(u))) computed here in numpy;
+    the XR command, clipped at 0.3 V, winds up beyond it; the ISO planes are the limits'."""
+    d = tomllib.loads(example_text("mbc500-limits"))
+    d["simulation"]["duration_s"] = 0.3
+    d["analysis"]["window"] = [{"name": "all", "start_s": 0.0, "end_s": 0.3}]
+    r = amblab.run(d)
+    u = r.signals["u"]
+    q = 20.0 / 2**16
+    v = np.clip(np.clip(np.floor(u / q + 0.5), -2**15, 2**15 - 1) * q, -0.3, 0.3)
+    step, last = 300.0 * DT, np.zeros(4)
+    expect = np.empty_like(v)
+    for k in range(len(v)):
+        last = last + np.clip(v[k] - last, -step, step)
+        expect[k] = last
+    np.testing.assert_allclose(r.signals["u_amp"], expect, atol=1e-12)
+    assert np.max(np.abs(u[:, 1])) > 0.35 and np.max(np.abs(r.signals["u_amp"][:, 1])) <= 0.3
+    assert set(r.meta["limits"]) >= {"touchdown", "amp_voltage_v", "slew_v_per_s",
+                                     "adc_bits", "dac_bits", "diverged_above"}
+    assert len(r.meta["certificate"]["assumes"]) == 6
