@@ -251,7 +251,7 @@ def add_checks(b, lim: Limits, plant, delay_samples: int = 0) -> dict:
     chans = [f"y.{c}" for c in plant.outputs] + [f"u.{c}" for c in plant.inputs]
     units = list(plant.output_units) + list(plant.input_units)
     bd = [bounds.get(u, DIVERGED_ABOVE_OTHER) for u in units]
-    b.divergence("y_u_checked", ["y", "u"], bound=bd, channels=chans, units=units)
+    b.divergence("divergence_ratio", ["y", "u"], bound=bd, channels=chans, units=units)
     used["diverged_above"] = dict(zip(chans, bd, strict=True))
     for key in ("amp_voltage_v", "amp_current_a", "slew_v_per_s", "slew_a_per_s", "adc_bits",
                 "adc_range", "dac_bits", "dac_range"):

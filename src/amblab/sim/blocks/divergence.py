@@ -1,19 +1,23 @@
 """``divergence``: stop the run when a signal is not finite or beyond a stated bound.
 
-``y = u`` (a pass-through nobody needs to read); when a channel is NaN, infinite or
-``|u_i| > bound_i`` the step returns :data:`STATUS` and the run stops at that tick with a
-:class:`amblab.errors.SimulationError` naming the signal, the channel, the time and the speed
-("the loop diverged"). The runner puts one on the plant outputs ``y`` and the commands ``u``
+``y = max_i |u_i| / bound_i`` (one channel: how close the worst channel is to its bound,
+read by nothing); when a channel is NaN, infinite or ``|u_i| > bound_i`` (to rounding: the
+step multiplies by ``1 / bound_i``) the step returns :data:`STATUS` and the run stops at
+that tick with a :class:`amblab.errors.SimulationError` naming the signal, the channel, the
+time and the speed ("the loop diverged"). The runner puts one on the plant outputs ``y`` and
+the commands ``u``
 of every loop (bounds: :data:`amblab.limits.DIVERGED_ABOVE`), so that a run never ends
 normally with 1e12 V.
 
-Certification and the python-control twin take it as the identity with the stop off.
+Certification takes it with the stop off; its python-control twin is 0 (the output is
+nonlinear and nothing reads it).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
+import control
 import numpy as np
 
 from ...errors import ConfigError, SimulationError
@@ -22,18 +26,19 @@ from ._base import Block, BlockSpec, Layout, Piece, listify
 __all__ = ["BLOCK", "STATUS", "add"]
 
 STATUS = 3  # a checked signal is not finite or beyond its bound
-LAYOUT = Layout(ints=("active",), floats=("bound",))
-_ACT, _B = LAYOUT.at("active"), LAYOUT.at("bound")
+LAYOUT = Layout(ints=("active",), floats=("inv_bound",))
+_ACT, _B = LAYOUT.at("active"), LAYOUT.at("inv_bound")
 
 
 def add(b, y: str, u: str | Sequence[str], bound, channels: Sequence[str] | None = None,
         units: Sequence[str] | None = None) -> None:
-    """``y = u``; stop when a channel of ``u`` is not finite or ``|u_i| > bound_i``.
+    """``y = max_i |u_i| / bound_i``; stop when a channel of ``u`` is not finite or
+    ``|u_i| > bound_i``.
 
     Parameters
     ----------
     y : str
-        Output signal (a copy of the inputs).
+        Output signal (one channel: the worst channel's fraction of its bound).
     u : str or sequence of str
         Checked signal references (concatenated).
     bound : float or sequence of float
@@ -55,12 +60,15 @@ def output(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
     act = ipar[q0 + _ACT]
     b0 = p0 + ipar[q0 + _B]
     status = 0
-    for i in range(no):
-        x = sig[in_idx[i0 + i]]
-        sig[out_idx[o0 + i]] = x
-        if act and status == 0 and not abs(x) <= par[b0 + i]:  # NaN fails every comparison
+    worst = 0.0
+    for i in range(ni):
+        r = abs(sig[in_idx[i0 + i]]) * par[b0 + i]   # |x| / bound
+        if r > worst:
+            worst = r
+        if act and status == 0 and not r <= 1.0:  # NaN fails every comparison
             info[2] = i
             status = STATUS
+    sig[out_idx[o0]] = worst
     return status
 
 
@@ -69,7 +77,7 @@ class _Divergence(Block):
     method = "divergence"
     opcode = 17
     linear = False
-    linear_note = "the identity with the divergence stop off"
+    linear_note = "the divergence stop off (its output read by nothing)"
     layout = LAYOUT
     switch_field = "active"
     add = staticmethod(add)
@@ -77,24 +85,22 @@ class _Divergence(Block):
 
     def check_inputs(self, spec, in_widths, out_width):
         w = sum(in_widths)
+        spec.data["width"] = w
         for key in ("channels", "units"):
             if spec.data[key] and len(spec.data[key]) != w:
                 raise ConfigError(f"{spec.name}.{key}", spec.data[key], f"{w} names")
         self.one_or_per_channel(spec, "bound", w)
 
     def out_width(self, spec, in_width):
-        total, i = 0, 0
-        while i < len(spec.inputs):
-            total += in_width(i)
-            i += 1
-        return total
+        return 1
 
     def lower(self, spec, in_idx, out_idx, dt):
-        par, ipar, st0 = LAYOUT.pack(active=1,
-                                     bound=np.broadcast_to(spec.data["bound"], len(in_idx)))
+        par, ipar, st0 = LAYOUT.pack(active=1, inv_bound=1.0 / np.broadcast_to(spec.data["bound"],
+                                                                           len(in_idx)))
         yield Piece("divergence", True, in_idx, out_idx, par, ipar, st0)
 
-    statespace = staticmethod(Block.identity_twin)
+    def statespace(self, spec, ctx):  # its output is nonlinear and read by nothing: 0
+        return control.ss([], [], [], np.zeros((1, spec.data["width"])), ctx.dt)
 
     def stop_error(self, spec, status, info, t_s, speed_hz):
         i = int(info[0])
@@ -111,9 +117,14 @@ class _Divergence(Block):
         return exc
 
     def emit_c(self, piece, cw):
-        # the pass-through; the stop is the engine's (a check of the plant side)
-        for i in range(len(piece.outputs)):
-            cw.out(f"{cw.o(i)} = {cw.i(i)};")
+        # the worst channel's |x| / bound; the stop is the engine's (a check of the plant side)
+        inv = LAYOUT.unpack(piece)["inv_bound"]
+        lines = ["amb_real worst = AMB_R(0.0), r;"]
+        for i in range(len(piece.inputs)):
+            lines += [f"r = fabs({cw.i(i)}) * {cw.lit(float(inv[i]))};",
+                      "if (r > worst) worst = r;"]
+        cw.flop(len(piece.inputs))
+        cw.out(lines + [f"{cw.o(0)} = worst;"])
 
 
 BLOCK = _Divergence()
