@@ -13,7 +13,7 @@ import pytest
 
 from _angle_loops import DT, okada_loop, okada_parts
 from _angle_loops import spectral_radius as _rho
-from amblab.errors import UnstableDesignError
+from amblab.errors import SimulationError, UnstableDesignError
 from amblab.plugins.repetitive.angular import design_angular_rc
 from amblab.runner import _certify_loop, build_loop
 from amblab.scenario import scenario_from_dict
@@ -235,9 +235,10 @@ def test_fast_speed_steps_are_refused_before_the_run(kang_tsao_varying):
     n = len(speed)
     fast = dataclasses.replace(loop, speed_hz=speed, theta_rad=theta, speed_meas_hz=None,
                                theta_meas_rad=None, warnings=[])
-    out = simulate(loop.program, n, exo={k: v[:n] for k, v in loop.exo.items()},
-                   speed_hz=speed, theta_rad=theta, record=["y"])
-    assert not np.all(np.abs(out["y"][-1]) < 1e3)  # V, far beyond the air gap (or NaN)
+    # the run's divergence detection (issue 14 item 4) stops the simulation
+    with pytest.raises(SimulationError, match="diverged"):
+        simulate(loop.program, n, exo={k: v[:n] for k, v in loop.exo.items()},
+                 speed_hz=speed, theta_rad=theta, record=["y"])
     with pytest.raises(UnstableDesignError, match=r"rate 2e\+05 Hz/s at 100 Hz.*covers "
                                                   r"[\d.]+ Hz/s.*grows a state by"):
         check_speed_rate(fast, cert)

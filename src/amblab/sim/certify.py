@@ -262,6 +262,9 @@ class Certificate:
         Hidden modes (on the unit circle, unexcited, unseen) left out, with their speed.
     tolerance_hz : float or None
         An adaptive grid's speed resolution (:func:`~amblab.sim.certify_grid.certify_range`).
+    assumes : list of str
+        What the certificate assumes: how each nonlinear block was treated (the first
+        notes; ``meta["certificate"]["assumes"]``).
     """
 
     speeds_hz: np.ndarray
@@ -274,6 +277,7 @@ class Certificate:
     limiting: Mode | None = None
     hidden: list[dict] = field(default_factory=list)
     tolerance_hz: float | None = None
+    assumes: list[str] = field(default_factory=list)
 
     @property
     def worst(self) -> tuple[float, float]:
@@ -300,6 +304,8 @@ class Certificate:
             out["hidden_modes"] = list(self.hidden)
         if self.tolerance_hz is not None:
             out["tolerance_hz"] = self.tolerance_hz
+        if self.assumes:  # what the certificate assumes (nonlinear blocks by their stand-ins)
+            out["assumes"] = list(self.assumes)
         if self.notes:
             out["notes"] = list(self.notes)
         return out
@@ -319,6 +325,7 @@ class SpeedRadii:
 
     def __init__(self, prog: Program, t_on_s: float) -> None:
         self.prog = prog
+        self.lin = linearized(prog)  # what the matrices are read off
         self.t_on_s = float(t_on_s)
         self.periodic = _has_angle(prog)
         self.seen: list[tuple[np.ndarray, float]] = []
@@ -364,7 +371,7 @@ class SpeedRadii:
                 return r_old
         r = spectral_radius(m)  # block by block (amblab.block_eig)
         if r >= 1.0 - CIRCLE_TOL:  # on or outside the unit circle: hidden modes left out
-            hid, refused = hidden_modes(self.prog, m, states, s, self.time(s, on),
+            hid, refused = hidden_modes(self.lin, m, states, s, self.time(s, on),
                                         self.period(s))
             ev = block_eigvals(m)
             keep = np.ones(len(ev), bool)
@@ -428,7 +435,7 @@ def conclude(radii: SpeedRadii, speeds: Sequence[float], *, raise_on_failure: bo
                      f"left out of the spectral radius")
     notes.extend(extra_notes)
     cert = Certificate(speeds, r_on, r_off, bool(np.all(r_on < 1) and np.all(r_off < 1)),
-                       notes=notes, hidden=list(radii.hidden))
+                       notes=notes, hidden=list(radii.hidden), assumes=linear_notes(prog))
     if radii.periodic:
         cert.period_ticks = np.array([v[2] for v in vals], np.int64)
         cert.spectral_radius_period = np.array([v[3] for v in vals])
@@ -436,7 +443,7 @@ def conclude(radii: SpeedRadii, speeds: Sequence[float], *, raise_on_failure: bo
     on = float(np.max(r_on)) >= float(np.max(r_off))
     m, states = radii.matrix(sp, on)
     if m.size:  # a loop without states has no mode
-        cert.limiting = limiting_mode(prog, m, states, sp, radii.time(sp, on),
+        cert.limiting = limiting_mode(radii.lin, m, states, sp, radii.time(sp, on),
                                       radii.period(sp), channels)
     if raise_on_failure and not cert.stable:
         which = "with the plug-ins on" if on else "before switch-on"

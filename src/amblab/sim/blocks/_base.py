@@ -298,9 +298,33 @@ class Block:
             out.extend(range(a, b))
         return out
 
+    #: a nonlinear kind's integer layout field that switches its nonlinearity on (1) / off
+    #: (0): the default linear stand-in is the piece with it 0 (e.g. a saturation's limits off)
+    switch_field: str = ""
+
     def linearized(self, piece: Piece) -> Piece:
-        """The piece as certification runs it (a nonlinear block: its linear stand-in)."""
-        return piece
+        """The piece as certification runs it (a nonlinear block: its linear stand-in; by
+        default the piece with :attr:`switch_field` 0)."""
+        if not self.switch_field:
+            return piece
+        ipar = piece.ipar.copy()
+        ipar[self.layout.at(self.switch_field)] = 0
+        return Piece(piece.kind, piece.feed, piece.inputs, piece.outputs, piece.par, ipar,
+                     piece.state0)
+
+    def one_or_per_channel(self, spec: BlockSpec, key: str, width: int) -> None:
+        """:class:`ConfigError` unless ``spec.data[key]`` has 1 or ``width`` entries."""
+        if len(spec.data[key]) not in (1, width):
+            raise ConfigError(f"{spec.name}.{key}", np.asarray(spec.data[key]).tolist(),
+                              f"one value or {width} (one per channel)")
+
+    @staticmethod
+    def identity_twin(spec: BlockSpec, ctx: LtiContext):
+        """The identity of the block's width (the twin of a limit taken off)."""
+        import control
+
+        w = ctx.width(spec.output)
+        return control.ss([], [], [], np.eye(w), ctx.dt)
 
     # -- python-control twin ------------------------------------------------------------------
     def statespace(self, spec: BlockSpec, ctx: LtiContext):
@@ -315,6 +339,15 @@ class Block:
 
         return SimulationError(f"block {name!r} stopped the run at t = {t_s:.6g} s "
                                f"(status {status}, info {info.tolist()})")
+
+    def stop_error(self, spec: BlockSpec, status: int, info: np.ndarray, t_s: float,
+                   speed_hz: float) -> Exception:
+        """The error of a stop with its record ``exc.stop`` (JSON-able: ``reason``, ``block``,
+        ``t_s``, ``speed_hz`` and what the kind adds, e.g. ``plane`` or ``channel``)."""
+        exc = self.error(status, info, spec.name, t_s)
+        exc.stop = {"reason": f"status {status}", "block": spec.name, "t_s": float(t_s),
+                    "speed_hz": float(speed_hz)}
+        return exc
 
     # -- C ------------------------------------------------------------------------------------
     def emit_c(self, piece: Piece, cw) -> None:
