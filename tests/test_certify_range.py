@@ -233,12 +233,16 @@ def test_fast_speed_steps_are_refused_before_the_run(kang_tsao_varying):
     speed = np.concatenate(seg)
     theta = 2 * np.pi * np.concatenate([[0.0], np.cumsum(speed[:-1]) * DT])
     n = len(speed)
+    starts = n_hold + n_step * np.arange(n_steps + 1)
+    spans = [(0.0, n_hold * DT)] + [(a * DT, b * DT) for a, b in zip(starts[:-1], starts[1:],
+                                                                    strict=True)]
     fast = dataclasses.replace(loop, speed_hz=speed, theta_rad=theta, speed_meas_hz=None,
-                               theta_meas_rad=None, warnings=[])
+                               theta_meas_rad=None, warnings=[], speed_segments=spans)
     # the run's divergence detection (issue 14 item 4) stops the simulation
     with pytest.raises(SimulationError, match="diverged"):
         simulate(loop.program, n, exo={k: v[:n] for k, v in loop.exo.items()},
                  speed_hz=speed, theta_rad=theta, record=["y"])
-    with pytest.raises(UnstableDesignError, match=r"rate 2e\+05 Hz/s at 100 Hz.*covers "
-                                                  r"[\d.]+ Hz/s.*grows a state by"):
-        check_speed_rate(fast, cert)
+    with pytest.raises(UnstableDesignError, match=r"speed\.segment\[\d+\]: rate 2e\+05 Hz/s "
+                                                  r"at 100 Hz.*covers [\d.]+ Hz/s.*grows a "
+                                                  r"state by"):
+        check_speed_rate(fast, cert, fast.speed_segments)

@@ -59,7 +59,7 @@ from .scenario import Scenario, load_scenario, scenario_from_dict
 from .sim import LoopBuilder, Program, simulate
 from .sim.certify import MAX_PERIOD_TICKS, Certificate
 from .sim.certify_grid import certify_range
-from .sim.rate_check import check_speed_rate
+from .sim.rate_check import check_speed_rate, segment_spans
 from .stabilizers.cross_feedback import report_speeds
 from .stabilizers.from_table import STABILIZERS
 from .stopped import stopped_results
@@ -119,6 +119,7 @@ class Loop:
     design_plant: Plant | None = None
     stability: StabilityReport | None = None
     warnings: list[str] = field(default_factory=list)
+    speed_segments: list[tuple[float, float]] | None = None  # a piecewise profile's spans
     limits: dict = field(default_factory=dict)  # the physical limits in the loop (limits.py)
 
 
@@ -261,6 +262,7 @@ def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
     loop = Loop(b.build(), plant, design, c1, exo, speed, theta, on_times, reports,
                 speed_m, theta_m, model)
     loop.stability, loop.limits = stability, used
+    loop.speed_segments = segment_spans(scn.speed)
     return loop
 
 
@@ -300,7 +302,8 @@ def _certify_loop(loop: Loop, raise_on_failure: bool = True) -> Certificate:
     cert = certify_range(loop.program, lo, hi, t_on_s=t_on, raise_on_failure=raise_on_failure,
                          include=list(grid) if grid is not None else (), floor_hz=f_min,
                          channels={"e": list(loop.plant.outputs), "u": list(loop.plant.inputs)})
-    check_speed_rate(loop, cert)  # before the run: the profile's rate of change (rate_check)
+    # before the run: the profile's rate of change against the loop (rate_check)
+    check_speed_rate(loop, cert, loop.speed_segments)
     return cert
 
 

@@ -46,6 +46,7 @@ from .certify import Certificate, counter_states, linearized
 from .simulate import SimState, run_ticks
 
 __all__ = ["allowed_rate_hz_s", "fast_stretches", "stretch_growth", "check_speed_rate",
+           "segment_spans",
            "FRACTION", "F_REF_HZ", "N_PROBES", "RENORM_TICKS", "REFUSE_GROWTH", "EXCESS",
            "MAX_TICKS"]
 
@@ -123,6 +124,19 @@ def stretch_growth(prog: Program, k0: int, k1: int, speed, theta, speed_m, theta
             sim.state[lin] /= nrm
         best = max(best, log_g)
     return float(np.exp(min(best, 700.0)))
+
+
+def segment_spans(profile) -> list[tuple[float, float]] | None:
+    """(start_s, end_s) of each segment of a piecewise profile (``[[speed.segment]]``), else
+    None."""
+    segs = getattr(profile, "segments", None)
+    if not segs:
+        return None
+    out, t = [], 0.0
+    for seg in segs:
+        out.append((t, t + float(seg.duration_s)))
+        t += float(seg.duration_s)
+    return out
 
 
 def check_speed_rate(loop, cert: Certificate,
