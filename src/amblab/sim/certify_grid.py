@@ -38,15 +38,17 @@ import numpy as np
 
 from ..errors import ConfigError
 from .built import Program
-from .certify import Certificate, SpeedRadii, conclude
+from .certify import Certificate, SpeedRadii, conclude, event_period_ticks
 
-__all__ = ["certify_range", "refine", "snap_speed", "P_CAP", "DEFAULT_N0",
+__all__ = ["certify_range", "refine", "snap_speed", "P_CAP", "P_KEEP", "DEFAULT_N0",
            "DEFAULT_MAX_POINTS", "TOL_FRACTION", "T_MARGIN_S"]
 
 DEFAULT_N0 = 9
 #: angle loops: speeds are moved to a nearby one whose event pattern repeats soonest, within
 #: this many ticks at most (the monodromy's cost is proportional to it)
 P_CAP = 4000
+#: a speed whose event pattern repeats within this many ticks is not moved
+P_KEEP = 500
 #: decay time [s] below which a radius counts as near-marginal (see the module docstring)
 T_MARGIN_S = 10.0
 DEFAULT_MAX_POINTS = 48
@@ -166,13 +168,18 @@ def _simplest(a: Fraction, b: Fraction) -> Fraction:
 def snap_speed(speed_hz: float, dt: float, window_hz: float, p_cap: int = P_CAP) -> float:
     """A speed [Hz] within ``window_hz`` of ``speed_hz`` whose angle events repeat soonest.
 
-    ``f dt = R / P`` with whole ``R`` (revolutions) and ``P`` (ticks) as small as possible
-    (the simplest fraction in the window: the monodromy runs ``P`` ticks), at most ``p_cap``
-    (else the best approximation with ``P <= p_cap``); 0 stays 0.
+    A speed whose pattern repeats within ``P_KEEP`` ticks stays as it is (e.g. the round
+    speeds of a fixed grid: 0, 50, 100, 150, 200 Hz at 0.1 ms). Else ``f dt = R / P`` with
+    whole ``R`` (revolutions) and ``P`` (ticks) as small as possible (the simplest fraction
+    in the window: the monodromy runs ``P`` ticks), at most ``p_cap`` (else the best
+    approximation with ``P <= p_cap``); 0 stays 0.
     """
     f = float(speed_hz)
     if f == 0.0:
         return 0.0
+    p, exact = event_period_ticks(f, dt, max_ticks=P_KEEP)
+    if exact and p <= P_KEEP:
+        return f
     lo = Fraction(max(abs(f) - abs(window_hz), abs(f) * 0.5)) * Fraction(dt)
     hi = Fraction(abs(f) + abs(window_hz)) * Fraction(dt)
     fr = _simplest(lo, hi) if window_hz > 0 else Fraction(0)
