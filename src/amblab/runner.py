@@ -302,8 +302,8 @@ def _certify_loop(loop: Loop, raise_on_failure: bool = True) -> Certificate:
     cert = certify_range(loop.program, lo, hi, t_on_s=t_on, raise_on_failure=raise_on_failure,
                          include=list(grid) if grid is not None else (), floor_hz=f_min,
                          channels={"e": list(loop.plant.outputs), "u": list(loop.plant.inputs)})
-    # before the run: the profile's rate of change against the loop (rate_check)
-    check_speed_rate(loop, cert, loop.speed_segments)
+    if cert.stable:  # before the run: the profile's rate of change against the loop
+        check_speed_rate(loop, cert, loop.speed_segments)
     return cert
 
 
