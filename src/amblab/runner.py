@@ -50,10 +50,11 @@ from .design_model import design_table, plant_from_table
 from .errors import ScenarioError
 from .guards import check_stabilized, design_errors
 from .loop_checks import check_zone, loop_report, loop_responses_source, zone_warning
-from .measurement import measured_speed_angle, sensor_gains
+from .measurement import sensor_gains
 from .plants.base import Plant
 from .plugins import COMMON_PLUGIN_KEYS, INJECT_POINTS, PLUGINS, PluginContext
 from .results import Results, Window
+from .run_inputs import RunInputs, SpeedStats
 from .scenario import Scenario, load_scenario, scenario_from_dict
 from .sim import LoopBuilder, Program, simulate
 from .sim.certify import MAX_PERIOD_TICKS, Certificate, certify
@@ -115,45 +116,29 @@ class Loop:
     design_plant: Plant | None = None
     stability: StabilityReport | None = None
     warnings: list[str] = field(default_factory=list)
+    inputs: RunInputs | None = None
+    speed_stats: SpeedStats | None = None
 
 
-def _disturbance_arrays(scn: Scenario, plant: Plant, speed: np.ndarray, theta: np.ndarray):
-    n = scn.n_steps
-    p = len(plant.outputs)
-    out = {"d_out": np.zeros((n, p)), "d_sens": np.zeros((n, p)),
-           "d_in": np.zeros((n, plant.n_disturbance))}
-    for i, d in enumerate(scn.disturbances):
-        if d.type == "unbalance" and d.kind == "runout":
-            target = "d_out"
-        elif d.where == "input":
-            target = "d_in"
-        else:
-            target = "d_sens"
-        names = plant.outputs if target != "d_in" else plant.disturbance_names
-        sig = d.evaluate(theta, speed, scn.dt_s)
-        for ch, x in sig.items():
-            if ch not in names:
-                what = "disturbance inputs" if target == "d_in" else "outputs"
-                raise ScenarioError(f"disturbance[{i}].channels", ch,
-                                    f"a channel of the plant's {what}: {names}")
-            out[target][:, names.index(ch)] += x
-    return out
-
-
-def _speed_grid(speed: np.ndarray) -> list[float]:
+def _speed_grid(speed: np.ndarray | SpeedStats) -> list[float]:
     """9 speeds [Hz] over the run's range (one if the speed is constant)."""
-    lo, hi = float(np.min(speed)), float(np.max(speed))
+    if isinstance(speed, SpeedStats):
+        lo, hi = speed.min, speed.max
+    else:
+        lo, hi = float(np.min(speed)), float(np.max(speed))
     return list(np.linspace(lo, hi, 9)) if hi > lo else [lo]
 
 
-def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
+def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = False) -> Loop:
     """Build the loop of a scenario (plant, stabilizer, plug-ins, disturbances).
 
     The stabilizer and the plug-ins are designed on the design model and taken from
     :data:`amblab.design_cache.DESIGN_CACHE` when the same design was made before.
     ``stability_report=False`` leaves out the stability report (``Loop.stability`` None)
     unless ``[checks] max_zone`` needs it: a sweep reads the peak |S| of the loop as
-    implemented instead (:mod:`amblab.sweeps.sensitivity`).
+    implemented instead (:mod:`amblab.sweeps.sensitivity`). ``stream=True`` makes no
+    whole-run input arrays (``Loop.exo``, ``speed_hz``, ... are None; ``Loop.inputs`` makes
+    them by chunk: a long run, :mod:`amblab.recording`).
     """
     plant = resolve_plant(scn.plant)
     source, dfield = design_table(scn)
@@ -172,10 +157,18 @@ def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
         with design_errors("stabilizer", scn.stabilizer):  # e.g. gains that overflow the loop
             stability = loop_report(plant, c1_at or (lambda _s: c1), coarse, c1_at is not None)
         check_zone(stability, scn.max_zone, scn.label)
-    speed, theta = scn.speed.samples(scn.dt_s, scn.n_steps)
-    speed_m, theta_m = measured_speed_angle(scn.measurement, speed, theta, scn.dt_s)
+    inputs = RunInputs(scn, plant)
+    if stream:  # a long run: statistics by chunk, the arrays made as the run goes
+        stats = inputs.speed_stats()
+        theta = speed_m = theta_m = exo = None
+        speed = inputs.speed_angle(0, scn.n_steps)[0] if scn.plugins else None  # designs
+    else:
+        c = inputs.chunk(0, scn.n_steps)
+        speed, theta, speed_m, theta_m = c.speed_hz, c.theta_rad, c.speed_meas_hz, \
+            c.theta_meas_rad
+        exo = dict(c.exo)
+        stats = None
     gains = sensor_gains(scn.measurement, plant.outputs)
-    exo = _disturbance_arrays(scn, plant, speed, theta)
     p = len(plant.outputs)
     b = LoopBuilder(scn.dt_s)
     b.signal("d_out", p)
@@ -184,9 +177,9 @@ def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
     if plant.n_disturbance:
         b.signal("d_in", plant.n_disturbance)
         inputs.append("d_in")
-    else:
+    elif exo is not None:
         exo.pop("d_in")
-    grid = _speed_grid(speed) if plant.speed_dependent else None
+    grid = _speed_grid(stats or speed) if plant.speed_dependent else None
     if plant.performance:
         q = len(plant.performance)
         b.plant("P", plant, u=inputs, y="y_all", speed_grid_hz=grid)
@@ -205,14 +198,14 @@ def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
     b.sum("e", [("ym", -1.0)])
     if callable(c1) and not isinstance(c1, control.LTI):
         c1_at = c1
-        c1 = c1_at(float(np.mean(speed)))
+        c1 = c1_at(stats.mean if stats else float(np.mean(speed)))
     else:
         c1_at = None
-    mean_hz = float(np.mean(speed))
+    mean_hz = stats.mean if stats else float(np.mean(speed))
     check_stabilized(model.statespace(mean_hz), c1, scn.dt_s, mean_hz)  # what plug-ins see
     terms = {"error": [("e", 1.0)], "control": [("u_c", 1.0)]}
     on_times, reports, keys = [], [], []
-    sig = speed_signature(speed)
+    sig = stats.signature() if stats else speed_signature(speed)
     for i, table in enumerate(scn.plugins):
         fld = f"plugin[{i}]"
         ptype = validate.choice(table.get("type"), f"{fld}.type", sorted(PLUGINS), ScenarioError)
@@ -246,7 +239,7 @@ def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
     if c1_at is None:
         b.lti("C1", c1, u="e_c", y=c1_out)
     else:
-        sgrid = _speed_grid(speed)
+        sgrid = _speed_grid(stats or speed)
         b.scheduled_lti("C1", [c1_at(sp) for sp in sgrid], sgrid, u="e_c", y=c1_out)
     if c1_out == "u_c":
         b.sum(u_out, terms["control"])
@@ -255,6 +248,7 @@ def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
     loop = Loop(b.build(), plant, design, c1, exo, speed, theta, on_times, reports,
                 speed_m, theta_m, model)
     loop.stability = stability
+    loop.inputs, loop.speed_stats = inputs, stats
     return loop
 
 

@@ -53,7 +53,8 @@ _TEMPLATE = '''
 def _make(_TAG):
     def run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx, out_ptr,
                    out_idx, p_ptr, par, q_ptr, ipar, s_ptr, exo, exo_idx, speed, theta,
-                   speed_meas, theta_meas, rec_idx, rec, scratch, shared, info, check_every):
+                   speed_meas, theta_meas, rec_idx, rec, scratch, shared, info, check_every,
+                   row0):
         info[INFO_SIZE - 1] = _TAG
         shared[0] = math.nan  # Kang & Tsao blocks: the last cos(2 pi f dt n) computed, its
         shared[1] = -1.0      # speed and lift n (one cos per tick for a bank of resonators)
@@ -62,13 +63,14 @@ def _make(_TAG):
         nexo = exo_idx.shape[0]
         nrec = rec_idx.shape[0]
         for k in range(k0, k1):
+            r_ = k - row0  # row of the arrays that hold this chunk of ticks
             sig[SIG_T] = t_base + k * dt
-            sig[SIG_SPEED] = speed[k]
-            sig[SIG_THETA] = theta[k]
-            sig[SIG_SPEED_MEAS] = speed_meas[k]
-            sig[SIG_THETA_MEAS] = theta_meas[k]
+            sig[SIG_SPEED] = speed[r_]
+            sig[SIG_THETA] = theta[r_]
+            sig[SIG_SPEED_MEAS] = speed_meas[r_]
+            sig[SIG_THETA_MEAS] = theta_meas[r_]
             for j in range(nexo):
-                sig[exo_idx[j]] = exo[k, j]
+                sig[exo_idx[j]] = exo[r_, j]
             # ---- output phase (feedthrough pieces also advance their state here) ----------
             for ii in range(nb_):
                 b = order[ii]
@@ -105,7 +107,7 @@ def _make(_TAG):
                     info[1] = b
                     return st
             for j in range(nrec):
-                rec[k, j] = sig[rec_idx[j]]
+                rec[r_, j] = sig[rec_idx[j]]
             if check_every > 0 and (k % check_every == 0 or k == k1 - 1):
                 for i in range(state.shape[0]):
                     if not math.isfinite(state[i]):
@@ -197,8 +199,9 @@ def _compile():
 
 #: ``run_kernel(k0, k1, dt, t_base, sig, state, ops, feed, order, in_ptr, in_idx, out_ptr,
 #: out_idx, p_ptr, par, q_ptr, ipar, s_ptr, exo, exo_idx, speed, theta, speed_meas,
-#: theta_meas, rec_idx, rec, scratch, shared, info, check_every) -> status``: runs ticks
-#: ``k0 <= k < k1`` in place (tick ``k`` at time ``t_base + k dt``); returns 0, or the status
+#: theta_meas, rec_idx, rec, scratch, shared, info, check_every, row0) -> status``: runs ticks
+#: ``k0 <= k < k1`` in place (tick ``k`` at time ``t_base + k dt``; the exogenous, speed,
+#: angle and record arrays hold row ``k - row0``: a chunk's arrays); returns 0, or the status
 #: of the piece that stopped the run (``info[0]`` the tick, ``info[1]`` the piece) or
 #: :data:`STATUS_NONFINITE` when a state is not finite (checked every ``check_every`` ticks and
 #: at the end, 0 disables the check; ``info[2]`` the state index).

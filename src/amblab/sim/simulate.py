@@ -13,8 +13,8 @@ from . import kernel as K
 from .blocks import BLOCKS
 from .built import Program
 
-__all__ = ["simulate", "SimState", "initial_state", "run_ticks", "stop_error",
-           "SPECIALIZE_ABOVE"]
+__all__ = ["simulate", "simulate_chunks", "Chunk", "RunEnd", "SimState", "initial_state",
+           "run_ticks", "stop_error", "SPECIALIZE_ABOVE"]
 
 CHECK_EVERY = 1000  # ticks between checks of the state for NaN/inf
 #: ``kernel="auto"`` specializes runs of at least this many piece-ticks (ticks x pieces):
@@ -55,11 +55,12 @@ def initial_state(prog: Program, initial: Mapping[str, np.ndarray] | None = None
 
 def run_ticks(prog: Program, k0: int, k1: int, t_base: float, sim: SimState, exo, exo_idx,
               speed, theta, speed_meas, theta_meas, rec_idx, rec, scratch,
-              check_every: int, info: np.ndarray | None = None) -> int:
+              check_every: int, info: np.ndarray | None = None, row0: int = 0) -> int:
     """One call of the compiled kernel over ticks ``k0 <= k < k1`` (see ``run_kernel``).
 
     Returns the kernel's status (0: every tick ran); ``info`` (int64, ``K.INFO_SIZE``)
-    receives the tick, piece and details of a stop.
+    receives the tick, piece and details of a stop. The arrays ``exo``, ``speed``, ...,
+    ``rec`` hold tick ``k`` at row ``k - row0`` (0: whole-run arrays).
     """
     a = prog.arrays
     if info is None:
@@ -69,7 +70,7 @@ def run_ticks(prog: Program, k0: int, k1: int, t_base: float, sim: SimState, exo
                         a["order"], a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"],
                         a["p_ptr"], a["par"], a["q_ptr"], a["ipar"], a["s_ptr"], exo, exo_idx,
                         speed, theta, speed_meas, theta_meas, rec_idx, rec, scratch, shared,
-                        info, check_every)
+                        info, check_every, row0)
 
 
 def stop_error(prog: Program, status: int, info: np.ndarray, t_base: float = 0.0) -> Exception:
@@ -205,6 +206,194 @@ def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | Non
     speed_m = _series("speed_meas_hz", speed_meas_hz, n_steps, speed)
     theta_m = _series("theta_meas_rad", theta_meas_rad, n_steps, theta)
 
+    rec_slices, rec_idx_arr = _record_layout(prog, record)
+    rec = np.zeros((n_steps, len(rec_idx_arr)))
+
+    st = state if state is not None else initial_state(prog)
+
+    def fetch(_k0, _k1):
+        return exo_arr, speed, theta, speed_m, theta_m, 0
+
+    end = _drive(prog, n_steps, fetch, rec_idx_arr, exo_idx, rec, None, st, chunk_steps,
+                 kernel, progress)
+    if end.error is not None:
+        raise end.error
+    out = {name: rec[:, a_:b_] for name, (a_, b_) in rec_slices.items()}
+    out["t_s"] = np.arange(n_steps) * prog.dt
+    return out
+
+
+def _drive(prog: Program, n_steps: int, fetch, rec_idx, exo_idx, rec, emit, st: SimState,
+           chunk_steps: int | None, kernel: str, progress) -> RunEnd:
+    """The chunk loop of :func:`simulate` and :func:`simulate_chunks` (one place).
+
+    ``fetch(k0, k1)`` gives ``(exo, speed, theta, speed_meas, theta_meas, row0)`` holding
+    ticks ``k0 .. k1 - 1`` at rows ``k - row0``; the kernel writes the recorded signals to
+    ``rec`` at the same rows; ``emit(k0, k, rec)`` (if given) receives the rows of ticks
+    ``k0 <= tick < k`` after each kernel call, also the ticks before a stop.
+    """
+    scratch = np.zeros(prog.scratch_size + 8)
+    spec = _choose_kernel(prog, kernel, n_steps, exo_idx, rec_idx)
+    if chunk_steps is None:
+        chunk_steps = max(1, int(0.5 / prog.dt))
+    chunk_steps = int(chunk_steps)
+    if chunk_steps < 1:
+        raise ConfigError("chunk_steps", chunk_steps, "an integer >= 1")
+    info = np.zeros(K.INFO_SIZE, np.int64)
+    k = 0
+    while k < n_steps:
+        k1 = min(n_steps, k + chunk_steps)
+        exo_arr, speed, theta, speed_m, theta_m, row0 = fetch(k, k1)
+        if spec is None:
+            status = run_ticks(prog, k, k1, 0.0, st, exo_arr, exo_idx, speed, theta, speed_m,
+                               theta_m, rec_idx, rec, scratch, CHECK_EVERY, info, row0)
+        else:
+            a = prog.arrays
+            status = spec(k, k1, prog.dt, 0.0, st.sig, st.state, a["par"], a["ipar"],
+                          a["in_idx"], a["out_idx"], exo_arr, speed, theta, speed_m, theta_m,
+                          rec, scratch, np.zeros(K.SHARED_SIZE), info, CHECK_EVERY, row0)
+        if status != K.STATUS_OK:
+            stop = int(info[0])  # the tick that stopped the run: ticks before it are recorded
+            if emit is not None and stop > k:
+                emit(k, stop, rec[k - row0 : stop - row0])
+            return RunEnd(stop, stop_error(prog, status, info), status)
+        if emit is not None:
+            emit(k, k1, rec[k - row0 : k1 - row0])
+        k = k1
+        if progress is not None:
+            progress(k, n_steps)
+    return RunEnd(n_steps, None, K.STATUS_OK)
+
+
+@dataclass
+class Chunk:
+    """The inputs of ticks ``k0 .. k1 - 1`` (what a chunk source returns).
+
+    Attributes
+    ----------
+    exo : dict
+        Exogenous signal name -> array ``(k1 - k0, width)``.
+    speed_hz, theta_rad : ndarray
+        True speed [Hz] and angle [rad] at the ticks.
+    speed_meas_hz, theta_meas_rad : ndarray or None
+        Measured speed and angle (None: the true ones).
+    """
+
+    exo: Mapping[str, np.ndarray]
+    speed_hz: np.ndarray
+    theta_rad: np.ndarray
+    speed_meas_hz: np.ndarray | None = None
+    theta_meas_rad: np.ndarray | None = None
+
+
+@dataclass
+class RunEnd:
+    """How a chunked run ended.
+
+    Attributes
+    ----------
+    n_done : int
+        Ticks simulated and handed to the sink: ``n_steps``, or the tick ``k`` a block
+        stopped the run at (ticks ``0 .. k - 1`` were emitted).
+    error : Exception or None
+        The amblab error of the stop (:func:`stop_error`), not raised: the caller marks its
+        output as stopped and raises it.
+    status : int
+        The kernel's status (0: every tick ran).
+    """
+
+    n_done: int
+    error: Exception | None
+    status: int
+
+    @property
+    def stopped(self) -> bool:
+        """True when a block (or a non-finite state) stopped the run before the end."""
+        return self.error is not None
+
+
+def simulate_chunks(prog: Program, n_steps: int, source: Callable[[int, int], Chunk],
+                    sink: Callable[[int, int, dict[str, np.ndarray]], None], *,
+                    record: Sequence[str] | None = None, state: SimState | None = None,
+                    progress: Callable[[int, int], None] | None = None,
+                    chunk_steps: int | None = None, kernel: str = "auto") -> RunEnd:
+    """Simulate ``n_steps`` ticks in chunks, inputs made and outputs consumed chunk by chunk.
+
+    The same kernel calls and floating-point operations as :func:`simulate` (results are
+    bit-identical for any ``chunk_steps``); memory holds one chunk of inputs and recorded
+    signals, whatever ``n_steps``.
+
+    Parameters
+    ----------
+    prog : Program
+    n_steps : int
+        Number of ticks, at ``t_k = k dt``.
+    source : callable
+        ``source(k0, k1) -> Chunk``: the inputs of ticks ``k0 .. k1 - 1``, called in order.
+    sink : callable
+        ``sink(k0, k1, signals)`` with ``signals[name]`` of shape ``(k1 - k0, width)`` (a view
+        reused for the next chunk: copy or write it out); called after every chunk, and for
+        the ticks before a stop.
+    record : sequence of str, optional
+        Signals to record (default: every block output and exogenous signal).
+    state, progress, kernel
+        As :func:`simulate`.
+    chunk_steps : int, optional
+        Ticks per chunk (default: 0.5 s of simulated time).
+
+    Returns
+    -------
+    RunEnd
+        ``n_done`` ticks and the stop's error (not raised): a stop at tick ``k`` leaves the
+        sink with ticks ``< k``; the caller marks its output stopped, then raises ``error``.
+    """
+    n_steps = int(n_steps)
+    if n_steps < 1:
+        raise ConfigError("n_steps", n_steps, "an integer >= 1")
+    widths = [prog.width(name) for name in prog.exogenous]
+    exo_idx = (np.concatenate([prog.index(nm) for nm in prog.exogenous]).astype(np.int64)
+               if prog.exogenous else np.zeros(0, np.int64))
+    rec_slices, rec_idx_arr = _record_layout(prog, record)
+    if chunk_steps is None:
+        chunk_steps = max(1, int(0.5 / prog.dt))
+    m = max(1, min(int(chunk_steps), n_steps))
+    rec = np.zeros((m, len(rec_idx_arr)))
+
+    def fetch(k0, k1):
+        c = source(k0, k1)
+        n = k1 - k0
+        t0 = k0 * prog.dt
+        cols = []
+        for name, w in zip(prog.exogenous, widths, strict=True):
+            if name not in c.exo:
+                raise ConfigError(f"exo.{name}", None, f"an array of shape ({n}, {w})")
+            arr = np.asarray(c.exo[name], float)
+            if arr.ndim == 1 and w == 1:
+                arr = arr[:, None]
+            if arr.shape != (n, w):
+                raise ConfigError(f"exo.{name}", arr.shape, f"shape ({n}, {w})")
+            if not np.all(np.isfinite(arr)):
+                bad = np.argwhere(~np.isfinite(arr))[0]
+                raise SignalError(f"exogenous signal {name!r} channel {int(bad[1])} is not "
+                                  f"finite at sample {k0 + int(bad[0])} "
+                                  f"(t = {t0 + bad[0] * prog.dt:.6g} s)")
+            cols.append(arr)
+        exo_arr = np.ascontiguousarray(np.hstack(cols)) if cols else np.zeros((n, 0))
+        sp = _series("speed_hz", c.speed_hz, n, 0.0)
+        th = _series("theta_rad", c.theta_rad, n, 0.0)
+        return (exo_arr, sp, th, _series("speed_meas_hz", c.speed_meas_hz, n, sp),
+                _series("theta_meas_rad", c.theta_meas_rad, n, th), k0)
+
+    def emit(k0, k1, rows):
+        sink(k0, k1, {name: rows[:, a_:b_] for name, (a_, b_) in rec_slices.items()})
+
+    st = state if state is not None else initial_state(prog)
+    return _drive(prog, n_steps, fetch, rec_idx_arr, exo_idx, rec, emit, st, m, kernel,
+                  progress)
+
+
+def _record_layout(prog: Program, record: Sequence[str] | None):
+    """Columns of the record array: name -> (first, last + 1), and the signal indices."""
     if record is None:
         record = list(prog.exogenous) + [s.output for s in prog.specs]
     rec_slices, rec_idx = {}, []
@@ -215,30 +404,4 @@ def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | Non
         rec_idx.append(ii)
         pos += len(ii)
     rec_idx_arr = np.concatenate(rec_idx).astype(np.int64) if rec_idx else np.zeros(0, np.int64)
-    rec = np.zeros((n_steps, len(rec_idx_arr)))
-
-    st = state if state is not None else initial_state(prog)
-    scratch = np.zeros(prog.scratch_size + 8)
-    spec = _choose_kernel(prog, kernel, n_steps, exo_idx, rec_idx_arr)
-    if chunk_steps is None:
-        chunk_steps = max(1, int(0.5 / prog.dt))
-    info = np.zeros(K.INFO_SIZE, np.int64)
-    k = 0
-    while k < n_steps:
-        k1 = min(n_steps, k + chunk_steps)
-        if spec is None:
-            status = run_ticks(prog, k, k1, 0.0, st, exo_arr, exo_idx, speed, theta, speed_m,
-                               theta_m, rec_idx_arr, rec, scratch, CHECK_EVERY, info)
-        else:
-            a = prog.arrays
-            status = spec(k, k1, prog.dt, 0.0, st.sig, st.state, a["par"], a["ipar"],
-                          a["in_idx"], a["out_idx"], exo_arr, speed, theta, speed_m, theta_m,
-                          rec, scratch, np.zeros(K.SHARED_SIZE), info, CHECK_EVERY)
-        if status != K.STATUS_OK:
-            raise stop_error(prog, status, info)
-        k = k1
-        if progress is not None:
-            progress(k, n_steps)
-    out = {name: rec[:, a_:b_] for name, (a_, b_) in rec_slices.items()}
-    out["t_s"] = np.arange(n_steps) * prog.dt
-    return out
+    return rec_slices, rec_idx_arr

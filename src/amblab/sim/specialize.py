@@ -38,7 +38,7 @@ from .signals import SIG_SPEED, SIG_SPEED_MEAS, SIG_T, SIG_THETA, SIG_THETA_MEAS
 
 __all__ = ["specialized_source", "specialized_kernel", "cache_dir", "structure_key", "is_cached"]
 
-_VERSION = "2"         # bump when the generated code changes meaning
+_VERSION = "3"         # bump when the generated code changes meaning
 
 
 def cache_dir() -> Path:
@@ -165,10 +165,10 @@ def specialized_source(prog: Program, exo_idx: np.ndarray, rec_idx: np.ndarray) 
     local_states = set(range(len(a["state0"]))) - array_states
     loc = _Localize(local_states)
     nsig = prog.n_signals
-    tick = [f"_s{SIG_T} = t_base + k * dt", f"_s{SIG_SPEED} = speed[k]",
-            f"_s{SIG_THETA} = theta[k]", f"_s{SIG_SPEED_MEAS} = speed_meas[k]",
-            f"_s{SIG_THETA_MEAS} = theta_meas[k]"]
-    tick += [f"_s{int(i)} = exo[k, {j}]" for j, i in enumerate(exo_idx)]
+    tick = ["r_ = k - row0", f"_s{SIG_T} = t_base + k * dt", f"_s{SIG_SPEED} = speed[r_]",
+            f"_s{SIG_THETA} = theta[r_]", f"_s{SIG_SPEED_MEAS} = speed_meas[r_]",
+            f"_s{SIG_THETA_MEAS} = theta_meas[r_]"]
+    tick += [f"_s{int(i)} = exo[r_, {j}]" for j, i in enumerate(exo_idx)]
     for p, step, body in bodies:
         pc = prog.pieces[p]
         dyn = _dynamic(body, "sig")
@@ -178,7 +178,7 @@ def specialized_source(prog: Program, exo_idx: np.ndarray, rec_idx: np.ndarray) 
         tick.extend(_piece_source(body, p, loc).splitlines())
         if dyn:
             tick += [f"_s{i} = sig[{i}]" for i in range(nsig)]
-    tick += [f"rec[k, {j}] = _s{int(i)}" for j, i in enumerate(rec_idx)]
+    tick += [f"rec[r_, {j}] = _s{int(i)}" for j, i in enumerate(rec_idx)]
     put = [f"state[{i}] = _x{i}" for i in sorted(local_states)]
     tick += ["if check_every > 0 and (k % check_every == 0 or k == k1 - 1):"]
     tick += ["    " + ln for ln in put]
@@ -196,7 +196,7 @@ def specialized_source(prog: Program, exo_idx: np.ndarray, rec_idx: np.ndarray) 
             "import math", "", "import numba as nb", "", "",
             "@nb.njit(cache=True, error_model='numpy')",
             "def run(k0, k1, dt, t_base, sig, state, par, ipar, in_idx, out_idx, exo, speed, "
-            "theta, speed_meas, theta_meas, rec, scratch, shared, info, check_every):",
+            "theta, speed_meas, theta_meas, rec, scratch, shared, info, check_every, row0):",
             "    _h0 = math.nan", "    _h1 = -1.0", "    _h2 = 0.0", "    st = 0"]
     return "\n".join(head + ["    " + ln for ln in get] + ["    for k in range(k0, k1):"] +
                      ["        " + ln for ln in tick] + ["    " + ln for ln in flush] +
@@ -210,8 +210,8 @@ def specialized_kernel(prog: Program, exo_idx: np.ndarray, rec_idx: np.ndarray):
     """The compiled specialized kernel of a program (generated, written and cached once).
 
     Call as ``run(k0, k1, dt, t_base, sig, state, par, ipar, in_idx, out_idx, exo, speed,
-    theta, speed_meas, theta_meas, rec, scratch, shared, info, check_every) -> status`` (like
-    :func:`amblab.sim.kernel.run_kernel`, the rest of the structure baked in).
+    theta, speed_meas, theta_meas, rec, scratch, shared, info, check_every, row0) -> status``
+    (like :func:`amblab.sim.kernel.run_kernel`, the rest of the structure baked in).
     """
     key = structure_key(prog, exo_idx, rec_idx)
     if key in _LOADED:
