@@ -187,7 +187,9 @@ def loop_responses_source(loop, orders: list[float]) -> Callable[[], dict]:
     It keeps the program, plant and controller, not the loop's exogenous arrays.
     """
     plant, ctrl, prog = loop.plant, loop.controller, loop.program
-    speed = np.array([np.min(loop.speed_hz), np.mean(loop.speed_hz), np.max(loop.speed_hz)])
+    st = loop.speed_stats if loop.speed_hz is None else None  # a long run: no speed array
+    speed = (np.array([st.min, st.mean, st.max]) if st is not None else
+             np.array([np.min(loop.speed_hz), np.mean(loop.speed_hz), np.max(loop.speed_hz)]))
     channels = loop.stability.channels if loop.stability is not None else "outputs"
     plugins = bool(loop.plugin_on_s)
     orders = list(orders)

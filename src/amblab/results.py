@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import tempfile
 import tomllib
 from collections.abc import Mapping
@@ -38,8 +39,10 @@ from .results_io import (
     _umask,
     read_h5,
     write_h5,
+    write_rest,
     write_results,
 )
+from .results_lazy import H5Store, is_lazy
 from .window import Window
 
 __all__ = ["Window", "Results", "write_results", "FORMAT_NAME", "FORMAT_VERSION"]
@@ -122,6 +125,8 @@ class Results:
 
     # ------------------------------------------------------------------------------ checks
     def _validate(self) -> None:
+        if self.lazy:  # series in a file amblab wrote (checked as it was written)
+            return
         t = _float_array(self.time_s, "time_s")
         if t.ndim != 1 or t.size < 2:
             raise SignalError(f"time_s has shape {t.shape}: expected (n,) with n >= 2 samples")
@@ -212,6 +217,10 @@ class Results:
 
         The message names the signal, the channel, how many values and the first time [s].
         """
+        if self.lazy:  # the file read block by block
+            from .analysis.streaming import check_finite_blocks
+
+            return check_finite_blocks(self)
         self._validate()
         for name, arr in self.signals.items():
             bad = ~np.isfinite(arr)
@@ -231,6 +240,35 @@ class Results:
                     f"{attr} has {int(bad.sum())} non-finite values (NaN/inf), the first at "
                     f"t = {self.time_s[k]:.6g} s"
                 )
+
+    @property
+    def lazy(self) -> bool:
+        """True when the time series stay in an HDF5 file, read by window
+        (:meth:`from_hdf5` with ``lazy=True``; a long :func:`amblab.run`)."""
+        return is_lazy(self.time_s)
+
+    @property
+    def h5_path(self) -> Path | None:
+        """The file a lazy Results reads (None for one in memory)."""
+        store = getattr(self, "_store", None)
+        return None if store is None else store.path
+
+    def read(self, name: str, start_s: float | None = None, end_s: float | None = None
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """Time [s] and samples of signal ``name`` with ``start_s <= t < end_s`` (memory for
+        that span only, also for a lazy Results).
+
+        Returns
+        -------
+        time_s : ndarray (m,)
+        values : ndarray (m, width)
+        """
+        if name not in self.signals:
+            raise ConfigError("name", name, f"a recorded signal: one of {list(self.signals)}")
+        t = self.time_s
+        i0 = 0 if start_s is None else _searchsorted(t, start_s)
+        i1 = len(t) if end_s is None else _searchsorted(t, end_s)
+        return np.asarray(t[i0:i1]), np.asarray(self.signals[name][i0:i1])
 
     def __repr__(self) -> str:
         from .results_export import results_repr
@@ -314,15 +352,17 @@ class Results:
             sentence saying why harmonics are omitted.
         """
         t = self.time_s
-        i0 = int(np.searchsorted(t, window.start_s, side="left"))
-        i1 = int(np.searchsorted(t, window.end_s, side="left"))
+        i0 = _searchsorted(t, window.start_s)
+        i1 = _searchsorted(t, window.end_s)
         if i1 - i0 < 2:
             raise ConfigError(
                 f"window '{window.name}'",
                 f"{window.start_s:g} .. {window.end_s:g} s",
                 f"a span holding >= 2 samples of the run ({t[0]:g} .. {self._end_time_s():g} s)",
             )
-        theta = self.theta_rad[i0:i1]
+        # the window's angle and the sample after it (whole_revolutions reads it)
+        theta_w = np.asarray(self.theta_rad[i0 : min(len(t), i1 + 1)])
+        theta = theta_w[: i1 - i0]
         turns = abs(float(theta[-1] - theta[0])) / (2.0 * math.pi)
         if not np.any(self.speed_hz[i0:i1] != 0.0):
             return slice(i0, i1), (
@@ -339,7 +379,8 @@ class Results:
         # whole_revolutions wants a non-decreasing angle: mirror it for reverse rotation
         sign = 1.0 if theta[-1] >= theta[0] else -1.0
         try:
-            span = whole_revolutions(sign * self.theta_rad, i0, i1)
+            span = whole_revolutions(sign * theta_w, 0, i1 - i0)
+            span = slice(span.start + i0, span.stop + i0)
         except SignalError as exc:  # e.g. the rotor stops and reverses inside the window
             return slice(i0, i1), f"harmonics are undefined over this window: {exc}"
         return span, None
@@ -388,40 +429,47 @@ class Results:
         """
         from .analysis.harmonics import harmonics
         from .analysis.metrics import peak, rms
+        from .analysis.streaming import mean_blocks, window_stats
 
         self.check_finite()
         windows = []
         for w in self.windows:
             span, reason = self.window_span(w)
-            t = self.time_s[span]
+            t0, t_last = float(self.time_s[span.start]), float(self.time_s[span.stop - 1])
             entry: dict[str, Any] = {"name": w.name, "start_s": w.start_s, "end_s": w.end_s}
             if reason is None:
-                theta = self.theta_rad[span]
-                end_s = float(t[-1] + self.dt_s)
+                end_s = float(t_last + self.dt_s)
+                ends = [span.start] + ([span.stop - 2, span.stop - 1]
+                                       if span.stop - span.start >= 2 else [])
+                theta_ends = np.array([self.theta_rad[i] for i in ends], dtype=float)
                 entry["whole_revolutions"] = {
-                    "start_s": float(t[0]),
+                    "start_s": t0,
                     "end_s": end_s,
-                    "duration_s": end_s - float(t[0]),
-                    "n_samples": int(t.size),
-                    "revolutions": int(round(abs(_revolutions(theta)))),
-                    "mean_speed_hz": float(np.mean(self.speed_hz[span])),
+                    "duration_s": end_s - t0,
+                    "n_samples": int(span.stop - span.start),
+                    "revolutions": int(round(abs(_revolutions(theta_ends)))),
+                    "mean_speed_hz": (mean_blocks(self.speed_hz, span) if self.lazy
+                                      else float(np.mean(self.speed_hz[span]))),
                 }
             else:
                 entry["whole_revolutions"] = None
                 entry["harmonics_note"] = reason
             sigs: dict[str, Any] = {}
             for name in self.summarized:
-                x = self.signals[name][span]
-                r = np.atleast_1d(np.asarray(rms(x), dtype=float))
-                p = np.atleast_1d(np.asarray(peak(x), dtype=float))
-                c, note = None, reason
-                if reason is None:
-                    try:
-                        c = np.asarray(harmonics(x, self.theta_rad[span], self.orders))
-                    except SignalError as exc:  # orders not separable over a short window
-                        note = f"harmonics could not be fitted: {exc}"
-                    else:
-                        c = c.reshape(len(self.orders), x.shape[1])
+                if self.lazy:  # RMS, peak, harmonics by blocks of the file
+                    r, p, c, note = window_stats(self, name, span, reason)
+                else:
+                    x = self.signals[name][span]
+                    r = np.atleast_1d(np.asarray(rms(x), dtype=float))
+                    p = np.atleast_1d(np.asarray(peak(x), dtype=float))
+                    c, note = None, reason
+                    if reason is None:
+                        try:
+                            c = np.asarray(harmonics(x, self.theta_rad[span], self.orders))
+                        except SignalError as exc:  # orders not separable over a short window
+                            note = f"harmonics could not be fitted: {exc}"
+                        else:
+                            c = c.reshape(len(self.orders), x.shape[1])
                 chans: dict[str, Any] = {}
                 for j, (ch, unit) in enumerate(zip(self.channels[name], self.units[name],
                                                    strict=True)):
@@ -485,8 +533,16 @@ class Results:
         tmp = Path(tmp_name)
         try:
             os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
-            with h5py.File(tmp, "w", track_order=True) as f:
-                self._write_h5(f, compress)
+            store = getattr(self, "_store", None)
+            if self.lazy and store.group == "/" and compress is None:
+                # the run's own file: its bytes copied, the rest of the layout rewritten
+                store.close()
+                shutil.copyfile(store.path, tmp)
+                with h5py.File(tmp, "r+") as f:
+                    write_rest(self, f, compress)
+            else:
+                with h5py.File(tmp, "w", track_order=True) as f:
+                    self._write_h5(f, compress)
             os.replace(tmp, path)
         except BaseException:
             tmp.unlink(missing_ok=True)
@@ -497,13 +553,19 @@ class Results:
         write_h5(self, f, compress)
 
     @classmethod
-    def from_hdf5(cls, path: str | os.PathLike) -> Results:
+    def from_hdf5(cls, path: str | os.PathLike, *, lazy: bool = False,
+                  temporary: bool = False) -> Results:
         """Read results written by :meth:`to_hdf5`.
 
         Parameters
         ----------
         path : str or PathLike
             An amblab results file.
+        lazy : bool
+            Leave the time series in the file (read by window: :attr:`lazy`; the summary is
+            computed block by block). Default False: read everything into memory.
+        temporary : bool
+            (With ``lazy``.) Remove the file when the Results is garbage-collected.
 
         Returns
         -------
@@ -519,7 +581,8 @@ class Results:
         path = Path(path)
         if not path.is_file():
             raise ConfigError("path", str(path), "an existing amblab results file (.h5)")
-        with h5py.File(path, "r") as f:
+        store = H5Store(path, temporary=temporary) if lazy else None
+        with h5py.File(path, "r") if store is None else _keep_open(store) as f:
             fmt = _attr_str(f.attrs.get("format"))
             if fmt != FORMAT_NAME:
                 raise ConfigError(
@@ -532,7 +595,7 @@ class Results:
                     version,
                     f"<= {FORMAT_VERSION} (upgrade amblab to read this file)",
                 )
-            return read_h5(cls, f)
+            return read_h5(cls, f, store)
 
     # ------------------------------------------------------------------------------- plots
     def plot(self, outdir: str | os.PathLike | None = None, *, show: bool = False):
@@ -592,6 +655,27 @@ def _float_array(value: object, field_name: str) -> np.ndarray:
 def _check_name(name: object, field_name: str) -> None:
     if not isinstance(name, str) or not name or "/" in name or name in (".", ".."):
         raise ConfigError(f"{field_name} name", name, "a non-empty string without '/'")
+
+
+class _keep_open:
+    """``with`` on a store's file without closing it (a lazy Results keeps reading it)."""
+
+    def __init__(self, store: H5Store) -> None:
+        self.store = store
+
+    def __enter__(self) -> h5py.File:
+        return self.store.file()
+
+    def __exit__(self, *exc) -> None:
+        if exc[0] is not None:
+            self.store.close()
+
+
+def _searchsorted(t, value: float) -> int:
+    """``numpy.searchsorted(t, value, side="left")`` of an array or a lazy series."""
+    if is_lazy(t):
+        return t.searchsorted(value)
+    return int(np.searchsorted(t, value, side="left"))
 
 
 def _order_key(order: float) -> str:

@@ -56,8 +56,8 @@ from .window import Window
 #: a Results (annotations only: this module is below results.py)
 Results = Any
 
-__all__ = ["check_outdir", "write_results", "write_h5", "read_h5", "FORMAT_NAME",
-           "FORMAT_VERSION"]
+__all__ = ["check_outdir", "write_results", "write_h5", "read_h5", "create_series",
+           "write_root_attrs", "write_rest", "FORMAT_NAME", "FORMAT_VERSION"]
 
 FORMAT_NAME = "amblab-results"
 FORMAT_VERSION = 1.0
@@ -80,19 +80,55 @@ def write_h5(self: Results, f, compress: bool | None = None) -> None:
 
     ``compress``: gzip the time series (default: ``meta["hdf5_compress"]``, else off).
     """
+    write_root_attrs(f)
+    data = {"time_s": self.time_s, "speed_hz": self.speed_hz, "theta_rad": self.theta_rad,
+            **self.signals}
+    if getattr(self, "lazy", False):  # series in a file: copied block by block
+        gz = _compression(self, True if compress is None else compress)
+        widths = {k: (0 if v.ndim == 1 else v.shape[1]) for k, v in data.items()}
+        out = create_series(f, widths, self.channels, self.units, gz, _COPY_ROWS)
+        for k, v in data.items():
+            out[k].resize(len(v), axis=0)
+            for a, block in v.blocks(rows=_COPY_ROWS):
+                out[k][a : a + block.shape[0]] = block
+    else:
+        gz = _compression(self, compress)
+        create_series(f, {k: np.asarray(v, dtype=np.float64) for k, v in data.items()},
+                      self.channels, self.units, gz)
+    write_rest(self, f, compress)
+
+
+def write_root_attrs(f) -> None:
+    """The format attributes of a results file or group."""
     f.attrs["format"] = FORMAT_NAME
     f.attrs["format_version"] = FORMAT_VERSION
     f.attrs["amblab_version"] = __version__
     f.attrs["note"] = _MATLAB_NOTE
-    gz = _compression(self, compress)
+
+
+def create_series(f, data: Mapping[str, Any], channels: Mapping[str, Sequence[str]],
+                  units: Mapping[str, Sequence[str]], gz: Mapping[str, Any],
+                  chunk_rows: int | None = None) -> dict:
+    """Create ``/time_s``, ``/speed_hz``, ``/theta_rad`` and ``/signals/<name>`` (the layout
+    above: hard links, dimension scales, ``channels`` / ``units`` attributes).
+
+    ``data[name]`` is the array to store, or an int (the width of a signal; 0 for the root
+    series): an empty dataset extendable along its first axis, chunked by ``chunk_rows``
+    rows, to be appended to as a run goes (:mod:`amblab.recorder`). Returns name -> dataset.
+    """
     grp = f.create_group("signals", track_order=True)
+
+    def make(where, name, value, width):
+        if isinstance(value, int | np.integer) and not isinstance(value, bool):
+            shape = (0,) if width is None else (0, width)
+            rows = chunk_rows or 4096
+            return where.create_dataset(name, shape=shape, maxshape=(None, *shape[1:]),
+                                        dtype=np.float64, chunks=(rows, *shape[1:]), **gz)
+        return where.create_dataset(name, data=value, **gz)
+
     series = {}
-    for name, arr, unit in (
-        ("time_s", self.time_s, "s"),
-        ("speed_hz", self.speed_hz, "Hz"),
-        ("theta_rad", self.theta_rad, "rad"),
-    ):
-        ds = f.create_dataset(name, data=np.asarray(arr, dtype=np.float64), **gz)
+    for name, unit in (("time_s", "s"), ("speed_hz", "Hz"), ("theta_rad", "rad")):
+        ds = make(f, name, data[name], None)
         ds.attrs["units"] = unit
         grp[name] = ds  # a hard link: the same dataset, seen by netCDF readers of the group
         series[name] = ds
@@ -100,17 +136,33 @@ def write_h5(self: Results, f, compress: bool | None = None) -> None:
     time.make_scale("time_s")
     for name in ("speed_hz", "theta_rad"):
         series[name].dims[0].attach_scale(time)
-    for name, arr in self.signals.items():
-        ds = grp.create_dataset(name, data=np.asarray(arr, dtype=np.float64), **gz)
-        ds.attrs["channels"] = _str_array(self.channels[name])
-        ds.attrs["units"] = _str_array(self.units[name])
+    names = [k for k in data if k not in ("time_s", "speed_hz", "theta_rad")]
+    for name in names:
+        value = data[name]
+        ds = make(grp, name, value, int(value) if np.ndim(value) == 0 else None)
+        ds.attrs["channels"] = _str_array(channels[name])
+        ds.attrs["units"] = _str_array(units[name])
         dim = f"{name}_channel"
-        while dim in self.signals or dim in grp:
+        while dim in names or dim in grp:
             dim += "_"
-        scale = grp.create_dataset(dim, data=_str_array(self.channels[name]))
+        scale = grp.create_dataset(dim, data=_str_array(channels[name]))
         scale.make_scale(dim)
         ds.dims[0].attach_scale(time)
         ds.dims[1].attach_scale(scale)
+        series[name] = ds
+    return series
+
+
+_COPY_ROWS = 1 << 15  # rows per HDF5 chunk of a copied lazy series
+_REST = ("scenario", "meta", "analysis", "tables_json", "loop", "variants")
+
+
+def write_rest(self: Results, f, compress: bool | None = None) -> None:
+    """Everything of the layout but the time series: scenario, meta, analysis, tables, loop,
+    variants (replacing what a file already holds of them)."""
+    for key in _REST:
+        if key in f:
+            del f[key]
     f.create_dataset("scenario", data=self.scenario_toml, dtype=h5py.string_dtype())
     meta = f.create_group("meta", track_order=True)
     meta_json = _jsonable(dict(self.meta))
@@ -194,15 +246,26 @@ def _read_loop(g) -> dict:
     return out
 
 
-def read_h5(cls: type, f) -> Results:
-    """A ``cls`` (Results) from an open HDF5 file or group written by :func:`write_h5`."""
+def read_h5(cls: type, f, store=None) -> Results:
+    """A ``cls`` (Results) from an open HDF5 file or group written by :func:`write_h5`.
+
+    ``store`` (an :class:`amblab.results_lazy.H5Store` of the same file): the time series
+    are left in the file and read on demand (:mod:`amblab.results_lazy`).
+    """
+    from .results_lazy import H5Series, H5Store, LazySignals
+
     signals, channels, units = {}, {}, {}
     for name, ds in f["signals"].items():
         if "channels" not in ds.attrs:  # the time links and the channel dimension scales
             continue
-        signals[name] = ds[()]
+        signals[name] = ds[()] if store is None else None
         channels[name] = [str(s) for s in ds.attrs["channels"]]
         units[name] = [str(s) for s in ds.attrs["units"]]
+    if store is None:
+        series = {k: f[k][()] for k in ("time_s", "speed_hz", "theta_rad")}
+    else:
+        signals = LazySignals(store, list(signals))
+        series = {k: H5Series(store, k) for k in ("time_s", "speed_hz", "theta_rad")}
     meta = json.loads(_attr_str(f["meta"].attrs["json"]))
     ana = f["analysis"].attrs
     windows = [
@@ -214,15 +277,19 @@ def read_h5(cls: type, f) -> Results:
     summary_signals = (
         [str(s) for s in ana["summary_signals"]] if "summary_signals" in ana else None
     )
-    variants = {name: read_h5(cls, g) for name, g in f["variants"].items()} \
-        if "variants" in f else {}
-    return cls(
-        time_s=f["time_s"][()],
+    variants = {}
+    for name, g in (f["variants"].items() if "variants" in f else ()):
+        sub = None if store is None else H5Store(store.path, group=g.name)
+        if sub is not None:
+            sub._f, sub._owner = store.file(), store  # one open file; the base owns it
+        variants[name] = read_h5(cls, g, sub)
+    res = cls(
+        time_s=series["time_s"],
         signals=signals,
         channels=channels,
         units=units,
-        speed_hz=f["speed_hz"][()],
-        theta_rad=f["theta_rad"][()],
+        speed_hz=series["speed_hz"],
+        theta_rad=series["theta_rad"],
         scenario_toml=f["scenario"].asstr()[()],
         meta=meta,
         windows=windows,
@@ -232,6 +299,9 @@ def read_h5(cls: type, f) -> Results:
         variants=variants,
         loop=_read_loop(f["loop"]) if "loop" in f else {},
     )
+    if store is not None:
+        res._store = store
+    return res
 
 
 # ------------------------------------------------------------------------------ write_results

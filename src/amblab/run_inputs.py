@@ -43,6 +43,12 @@ class SpeedStats:
     max: float
     abs_min: float
     abs_max: float
+    last: float
+
+    def points(self) -> np.ndarray:
+        """First, min, max and last speed [Hz]: stands for the run's speeds where only those
+        are read (ranges, report speeds)."""
+        return np.array([self.first, self.min, self.max, self.last])
 
     def signature(self) -> tuple[float, ...]:
         """As :func:`amblab.design_cache.speed_signature` of the whole array."""
@@ -118,15 +124,16 @@ class RunInputs:
         array to rounding (not bit for bit).
         """
         acc = [0.0, np.inf, -np.inf, np.inf, -np.inf]
-        first = None
+        first = last = None
         for k0 in range(0, self.n, block):
             s, _ = self.speed_angle(k0, min(self.n, k0 + block))
             first = float(s[0]) if first is None else first
+            last = float(s[-1])
             a = np.abs(s)
             acc = [acc[0] + float(np.sum(s)), min(acc[1], float(s.min())),
                    max(acc[2], float(s.max())), min(acc[3], float(a.min())),
                    max(acc[4], float(a.max()))]
-        return SpeedStats(first, acc[0] / self.n, acc[1], acc[2], acc[3], acc[4])
+        return SpeedStats(first, acc[0] / self.n, acc[1], acc[2], acc[3], acc[4], last)
 
     def chunk(self, k0: int, k1: int) -> Chunk:
         """The inputs of ticks ``k0 .. k1 - 1``; chunks must be asked for in order from 0.

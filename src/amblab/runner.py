@@ -55,8 +55,9 @@ from .plants.base import Plant
 from .plugins import COMMON_PLUGIN_KEYS, INJECT_POINTS, PLUGINS, PluginContext
 from .results import Results, Window
 from .run_inputs import RunInputs, SpeedStats
+from .run_record import record_run, use_stream
 from .scenario import Scenario, load_scenario, scenario_from_dict
-from .sim import LoopBuilder, Program, simulate
+from .sim import LoopBuilder, Program
 from .sim.certify import MAX_PERIOD_TICKS, Certificate, certify
 from .stabilizers.cross_feedback import report_speeds
 from .stabilizers.from_table import STABILIZERS
@@ -157,13 +158,13 @@ def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = F
         with design_errors("stabilizer", scn.stabilizer):  # e.g. gains that overflow the loop
             stability = loop_report(plant, c1_at or (lambda _s: c1), coarse, c1_at is not None)
         check_zone(stability, scn.max_zone, scn.label)
-    inputs = RunInputs(scn, plant)
+    src = RunInputs(scn, plant)
     if stream:  # a long run: statistics by chunk, the arrays made as the run goes
-        stats = inputs.speed_stats()
+        stats = src.speed_stats()
         theta = speed_m = theta_m = exo = None
-        speed = inputs.speed_angle(0, scn.n_steps)[0] if scn.plugins else None  # designs
+        speed = src.speed_angle(0, scn.n_steps)[0] if scn.plugins else None  # designs
     else:
-        c = inputs.chunk(0, scn.n_steps)
+        c = src.chunk(0, scn.n_steps)
         speed, theta, speed_m, theta_m = c.speed_hz, c.theta_rad, c.speed_meas_hz, \
             c.theta_meas_rad
         exo = dict(c.exo)
@@ -248,7 +249,7 @@ def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = F
     loop = Loop(b.build(), plant, design, c1, exo, speed, theta, on_times, reports,
                 speed_m, theta_m, model)
     loop.stability = stability
-    loop.inputs, loop.speed_stats = inputs, stats
+    loop.inputs, loop.speed_stats = src, stats
     return loop
 
 
@@ -270,7 +271,8 @@ def _with_user_systems(runs: list[Scenario], plant, controller, method: str) -> 
 
 
 def _certify_loop(loop: Loop, raise_on_failure: bool = True) -> Certificate:
-    lo, hi = float(np.min(loop.speed_hz)), float(np.max(loop.speed_hz))
+    sp = loop.speed_hz if loop.speed_hz is not None else loop.speed_stats.points()
+    lo, hi = float(np.min(sp)), float(np.max(sp))
     speeds = np.linspace(lo, hi, 5) if hi > lo else [lo]
     if any(sp.kind in ("angle_lti", "angle_rc") for sp in loop.program.specs):
         # the certificate of an angle-triggered loop runs one event period at each speed
@@ -291,7 +293,8 @@ def _certify_loop(loop: Loop, raise_on_failure: bool = True) -> Certificate:
 def run(scenario: Scenario | str, *, plant=None, controller=None,
         controller_method: str = "tustin",
         progress: Callable[[int, int], None] | None = None,
-        certify_first: bool = True) -> Results:
+        certify_first: bool = True, stream: bool | None = None,
+        chunk_steps: int | None = None) -> Results:
     """Run a scenario (and its ``[[variant]]`` runs side by side).
 
     Parameters
@@ -319,6 +322,12 @@ def run(scenario: Scenario | str, *, plant=None, controller=None,
         Certify every loop as implemented (spectral radius at frozen speeds over the
         profile's range, plug-ins off and on) before simulating any; an unstable design
         raises :class:`amblab.errors.UnstableDesignError` and nothing is simulated.
+    stream : bool, optional
+        Record to a temporary HDF5 file as the run goes, the Results reading it by window
+        (:attr:`Results.lazy`; :mod:`amblab.run_record`). Default None: when a run has more
+        than :data:`amblab.run_record.STREAM_ABOVE_TICKS` ticks. False: in memory.
+    chunk_steps : int, optional
+        Ticks per chunk of the run (inputs made and outputs recorded per chunk).
 
     Returns
     -------
@@ -361,7 +370,7 @@ def run(scenario: Scenario | str, *, plant=None, controller=None,
     built = []
     for r in runs:
         try:
-            loop = build_loop(r)
+            loop = build_loop(r, stream=use_stream(r, stream))
             _check_signals(r, loop)
             cert = _certify_loop(loop) if certify_first else None
         except Exception as exc:
@@ -382,7 +391,7 @@ def run(scenario: Scenario | str, *, plant=None, controller=None,
 
             def cb(d, _t, off=done):
                 progress(off + d, total)
-        results.append(_run_one(r, loop, cert, cb))
+        results.append(_run_one(r, loop, cert, cb, stream, chunk_steps))
         done += r.n_steps
     base = results[0]
     if len(results) > 1:
@@ -420,7 +429,8 @@ def _check_signals(scn: Scenario, loop: Loop) -> None:
 
 
 def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
-             progress: Callable[[int, int], None] | None) -> Results:
+             progress: Callable[[int, int], None] | None, stream: bool | None = None,
+             chunk_steps: int | None = None) -> Results:
     meta: dict = {"name": scn.name, "run": scn.label, "description": scn.description,
                   "amblab": __version__, "dt_s": scn.dt_s, "duration_s": scn.duration_s,
                   "n_steps": scn.n_steps, "plant": loop.plant.name,
@@ -446,22 +456,71 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     report = getattr(loop.stabilizer, "report", None)
     if callable(report):  # at the run's speeds when the report takes them
         takes = "speeds_hz" in inspect.signature(report).parameters
-        meta["stabilizer_report"] = (report(speeds_hz=report_speeds(loop.speed_hz)) if takes
+        meta["stabilizer_report"] = (report(speeds_hz=report_speeds(
+            loop.speed_hz if loop.speed_hz is not None else loop.speed_stats.points())) if takes
                                      else report())
     if loop.plugin_reports:
         meta["plugin_reports"] = loop.plugin_reports
     record = _record_names(scn, loop)
+    chans, units = _channels(record, loop)
+    if not scn.recording.trivial:
+        meta["record_every"] = scn.recording.every
+        meta["record_dt_s"] = scn.recording.every * scn.dt_s
+        meta["record_antialias"] = scn.recording.antialias
+        if scn.recording.windows:
+            meta["record_window"] = [list(w) for w in scn.recording.windows]
     t0 = time.perf_counter()
-    out = simulate(loop.program, scn.n_steps, exo=loop.exo, speed_hz=loop.speed_hz,
-                   theta_rad=loop.theta_rad, speed_meas_hz=loop.speed_meas_hz,
-                   theta_meas_rad=loop.theta_meas_rad, record=record, progress=progress)
+    rec = record_run(scn, loop, record, chans, units, progress, stream=stream,
+                     chunk_steps=chunk_steps)
     wall = time.perf_counter() - t0
     meta["wall_s"] = wall
     meta["wall_ms_per_simulated_s"] = 1e3 * wall / scn.duration_s
+    if rec.store is not None:
+        meta["recorded_to_file"] = True
+    ser = rec.series
+    windows = [Window(w.name, w.start_s, w.end_s) for w in scn.windows]
+    signals = [s for s in scn.signals if s in record]
+    res = Results(time_s=ser["time_s"], signals={k: ser[k] for k in record}, channels=chans,
+                  units=units, speed_hz=ser["speed_hz"], theta_rad=ser["theta_rad"],
+                  scenario_toml=scn.text, meta=meta, windows=windows, orders=scn.orders,
+                  summary_signals=signals, tables={})
+    if rec.store is not None:
+        res._store = rec.store
+    if rec.end.stopped:
+        _stopped(res, rec)
+    conv = _convergence(ser, loop, scn, chans)
+    if conv:
+        res.tables["convergence_s"] = conv
+    conv = harmonic_convergence_table(ser["time_s"], {s: ser[s] for s in signals},
+                                      chans, ser["theta_rad"], ser["speed_hz"],
+                                      loop.plugin_on_s, scn.plugins, scn.orders)
+    if conv:
+        res.tables["harmonic_convergence_s"] = conv
+    # the loop's frequency responses, computed when a figure or a file first asks for them
+    res._loop_source = loop_responses_source(loop, scn.orders)
+    res.tables.update(compute_tables(res, scn.tables, loop))
+    rec.finish(res)
+    return res
+
+
+def _stopped(res: Results, rec) -> None:
+    """The one place a stopped run is handled: the results of the ticks before the stop are
+    marked (``meta["stopped"]``), completed on file (a streamed run) and attached to the
+    error (``error.results``), which is raised."""
+    err = rec.end.error
+    res.meta["stopped"] = {"tick": rec.end.n_done, "t_s": rec.end.n_done * res.meta["dt_s"],
+                           "recorded_samples": rec.n_rows, "error": str(err)}
+    rec.finish(res)
+    err.results = res
+    raise err
+
+
+def _channels(record: list[str], loop: Loop) -> tuple[dict, dict]:
+    """Channel names and units of the recorded signals."""
     p = loop.plant
     chans, units = {}, {}
     for name in record:
-        w = out[name].shape[1]
+        w = loop.program.width(name)
         if name in ("u", "u_c"):
             chans[name], units[name] = list(p.inputs), list(p.input_units)
         elif name == "d_in":
@@ -474,25 +533,7 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
             chans[name], units[name] = list(p.outputs), list(p.output_units)
         else:
             chans[name], units[name] = [f"{name}{i}" for i in range(w)], ["-"] * w
-    windows = [Window(w.name, w.start_s, w.end_s) for w in scn.windows]
-    tables = {}
-    conv = _convergence(out, loop, scn, chans)
-    if conv:
-        tables["convergence_s"] = conv
-    conv = harmonic_convergence_table(out["t_s"], {s: out[s] for s in scn.signals if s in out},
-                                      chans, loop.theta_rad, loop.speed_hz, loop.plugin_on_s,
-                                      scn.plugins, scn.orders)
-    if conv:
-        tables["harmonic_convergence_s"] = conv
-    signals = [s for s in scn.signals if s in out]
-    res = Results(time_s=out["t_s"], signals={k: out[k] for k in record}, channels=chans,
-                  units=units, speed_hz=loop.speed_hz, theta_rad=loop.theta_rad,
-                  scenario_toml=scn.text, meta=meta, windows=windows, orders=scn.orders,
-                  summary_signals=signals, tables=tables)
-    # the loop's frequency responses, computed when a figure or a file first asks for them
-    res._loop_source = loop_responses_source(loop, scn.orders)
-    res.tables.update(compute_tables(res, scn.tables, loop))
-    return res
+    return chans, units
 
 
 def _convergence(out: dict, loop: Loop, scn: Scenario, chans: dict) -> dict:
@@ -505,8 +546,9 @@ def _convergence(out: dict, loop: Loop, scn: Scenario, chans: dict) -> dict:
     """
     table = {}
     for j, t_on in enumerate(loop.plugin_on_s):
-        k_on = int(round(t_on / scn.dt_s))
-        sp = abs(float(loop.speed_hz[min(k_on, len(loop.speed_hz) - 1)]))
+        k_on = min(int(round(t_on / scn.dt_s)), scn.n_steps - 1)
+        sp = abs(float(loop.speed_hz[k_on] if loop.speed_hz is not None
+                       else loop.inputs.speed_angle(k_on, k_on + 1)[0][0]))
         window = 1.0 / sp if sp > 0 else 0.01
         if k_on * scn.dt_s < window or (scn.duration_s - t_on) < 3 * window:
             continue
@@ -514,7 +556,8 @@ def _convergence(out: dict, loop: Loop, scn: Scenario, chans: dict) -> dict:
         for name in scn.signals:
             if name not in out:
                 continue
-            c = np.atleast_1d(convergence_time(out["t_s"], out[name], t_on, window_s=window))
+            c = np.atleast_1d(convergence_time(np.asarray(out["time_s"]), np.asarray(out[name]),
+                                               t_on, window_s=window))
             entry[name] = {ch: (float(v) if np.isfinite(v) else None)
                            for ch, v in zip(chans[name], c, strict=True)}
         table[f"plugin{j}"] = entry

@@ -20,6 +20,7 @@ from .disturbances import SpeedProfile, disturbance_from_dict, profile_from_dict
 from .errors import ScenarioError
 from .measurement import Measurement, measurement_from_dict
 from .plants.base import Plant
+from .recording import RecordSpec, check_analysis_windows, record_spec_from_table
 
 __all__ = [
     "Scenario",
@@ -126,6 +127,9 @@ class Scenario:
         a worse loop is refused before simulation.
     compress : bool
         ``[simulation] compress``: gzip the HDF5 signals (default False).
+    recording : RecordSpec
+        ``[simulation] record_every``, ``record_antialias``, ``record_window``
+        (:mod:`amblab.recording`; default: every tick).
     compare_to : Path or None
         ``[analysis] compare_to``: a measured capture (``.csv``, ``.h5``, ``.mat``, or a
         ``.toml`` file with a ``[capture]`` table) set beside the base run.
@@ -161,6 +165,7 @@ class Scenario:
     compress: bool = False
     compare_to: Path | None = None
     balance_grade_mm_s: float | None = None
+    recording: RecordSpec = field(default_factory=RecordSpec)
 
 
 def _table(d: Mapping, key: str, field_: str, required: bool = True) -> dict:
@@ -215,8 +220,8 @@ def scenario_from_dict(d: Mapping, *, text: str = "", base_dir: Path | None = No
     meta = _table(d, "meta", "", required=False)
     _keys(meta, ("name", "description", "base_name"), "meta")
     sim = _table(d, "simulation", "")
-    _keys(sim, ("dt_s", "duration_s", "record", "compress", "computation_delay_samples"),
-          "simulation")
+    _keys(sim, ("dt_s", "duration_s", "record", "compress", "computation_delay_samples",
+                "record_every", "record_antialias", "record_window"), "simulation")
     compress = sim.get("compress", False)
     if not isinstance(compress, bool):
         raise ScenarioError("simulation.compress", compress, "true or false")
@@ -229,6 +234,7 @@ def scenario_from_dict(d: Mapping, *, text: str = "", base_dir: Path | None = No
         raise ScenarioError("simulation.duration_s", dur,
                             f"at most {MAX_SAMPLES} samples (duration_s / dt_s = {n})")
     record = _str_list(sim, "record", "simulation", None)
+    recording = record_spec_from_table(sim, dur, dt, n)
     plant, stab = _plant_and_stabilizer(d)
     checks = _table(d, "checks", "", required=False)
     _keys(checks, ("max_zone",), "checks")
@@ -277,7 +283,10 @@ def scenario_from_dict(d: Mapping, *, text: str = "", base_dir: Path | None = No
             raise ScenarioError(f"{f}.end_s", b, f"start_s ({a}) < end_s <= duration_s ({dur})")
         windows.append(AnalysisWindow(name, a, b))
     if not windows:
-        windows = [AnalysisWindow("all", 0.0, dur)]
+        windows = ([AnalysisWindow(f"record{i}", a, b)
+                    for i, (a, b) in enumerate(recording.windows)]
+                   or [AnalysisWindow("all", 0.0, dur)])
+    check_analysis_windows(recording, windows)
     name = meta.get("name", "scenario")
     desc = meta.get("description", "")
     if not isinstance(name, str) or not isinstance(desc, str):
@@ -292,7 +301,7 @@ def scenario_from_dict(d: Mapping, *, text: str = "", base_dir: Path | None = No
     scn.measurement = measurement_from_dict(d.get("measurement"), dur)
     scn.computation_delay_samples = int(validate.table_number(
         sim, "computation_delay_samples", "simulation", 0, lo=0, hi=n - 1, integer=True))
-    scn.max_zone, scn.compress = max_zone, compress
+    scn.max_zone, scn.compress, scn.recording = max_zone, compress, recording
     scn.variants = _variants(d, text, base_dir, label)
     ref = ana.get("reference_run")
     names = [label] + [v.label for v in scn.variants]

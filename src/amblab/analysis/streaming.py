@@ -1,0 +1,140 @@
+"""The summary's statistics of a window computed block by block (a lazy ``Results``).
+
+A long run's series stay in ``results.h5`` (:mod:`amblab.results_lazy`); the summary reads
+each window in blocks of :data:`~amblab.results_lazy.BLOCK_ROWS` rows and accumulates:
+
+- RMS: the sum of squares over the window (``sqrt(sum x^2 / n)``; numpy's pairwise sum of the
+  whole window agrees to rounding), the peak ``max |x|``;
+- harmonics (:func:`amblab.analysis.harmonics.harmonics`: the least-squares fit of
+  ``c_0 + sum_n Re(C_n exp(j n theta))``) through the normal equations ``(M^T M) c = M^T x``,
+  the Gram matrix and the right-hand side summed block by block. Over the windows the summary
+  uses (whole revolutions) the columns are nearly orthogonal (condition number of ``M`` near
+  1.4), so squaring it costs nothing measurable: the same refusal (condition number of ``M``
+  above 1e3, i.e. of ``M^T M`` above 1e6) and the same estimates to about 1e-13
+  (tests/test_long_run.py compares both summaries);
+- the check for NaN/inf (the same message as :meth:`Results.check_finite`).
+
+Memory: one block per signal, whatever the window's length.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import SignalError
+from .harmonics import _MAX_CONDITION, _SAMPLES_PER_PARAMETER, _TWO_PI, _check_orders
+
+__all__ = ["window_stats", "mean_blocks", "check_finite_blocks", "harmonics_blocks"]
+
+
+def _blocks(series, span: slice):
+    """``(start, block)`` of a lazy series or an array over ``span``."""
+    if hasattr(series, "blocks"):
+        yield from series.blocks(span.start, span.stop)
+    else:
+        yield span.start, np.asarray(series[span])
+
+
+def mean_blocks(series, span: slice) -> float:
+    """Mean of a 1-D series over ``span``, block by block."""
+    total = 0.0
+    for _, x in _blocks(series, span):
+        total += float(np.sum(x))
+    return total / (span.stop - span.start)
+
+
+def harmonics_blocks(pairs, n: int, orders, width: int) -> np.ndarray:
+    """Complex amplitudes ``C_n`` (orders, width) from ``(x_block, theta_block)`` pairs.
+
+    The fit of :func:`amblab.analysis.harmonics.harmonics` (with the constant), by the
+    normal equations summed over the blocks; the same errors (too few samples, orders that
+    cannot be separated: condition number of the design matrix above 1e3).
+    """
+    o = _check_orders(orders)
+    n_par = 2 * o.size + 1
+    if n < _SAMPLES_PER_PARAMETER * n_par:
+        raise SignalError(f"window of {n} samples is too short to fit {n_par} parameters "
+                          f"(at least {_SAMPLES_PER_PARAMETER * n_par} samples are needed)")
+    gram = np.zeros((n_par, n_par))
+    rhs = np.zeros((n_par, width))
+    th_lo, th_hi = np.inf, -np.inf
+    for x, th in pairs:
+        phase = np.outer(th, o)
+        m = np.empty((th.size, n_par))
+        m[:, 0] = 1.0
+        m[:, 1::2] = np.cos(phase)
+        m[:, 2::2] = -np.sin(phase)
+        gram += m.T @ m
+        rhs += m.T @ x
+        th_lo, th_hi = min(th_lo, float(th.min())), max(th_hi, float(th.max()))
+    ev = np.linalg.eigvalsh(gram)  # squared singular values of M
+    if ev[0] <= 0 or np.sqrt(ev[-1] / ev[0]) > _MAX_CONDITION:
+        cond = np.inf if ev[0] <= 0 else float(np.sqrt(ev[-1] / ev[0]))
+        raise SignalError(f"orders {o.tolist()} cannot be separated over this window of "
+                          f"{n} samples spanning {(th_hi - th_lo) / _TWO_PI:.3g} revolutions "
+                          f"(condition number {cond:.3g} > {_MAX_CONDITION:g}); use a longer "
+                          "window")
+    coef = np.linalg.solve(gram, rhs)
+    return coef[1::2] + 1j * coef[2::2]
+
+
+def window_stats(res, name: str, span: slice, reason: str | None):
+    """RMS, peak, harmonics (or None) and the harmonics note of one signal over ``span``.
+
+    What :meth:`amblab.results.Results.summary` computes from the window's arrays, read
+    block by block from a lazy Results.
+    """
+    x_series = res.signals[name]
+    width = x_series.shape[1]
+    n = span.stop - span.start
+    sq = np.zeros(width)
+    pk = np.zeros(width)
+
+    def walk():
+        theta = res.theta_rad
+        for a, x in _blocks(x_series, span):
+            th = np.asarray(theta[a : a + x.shape[0]])
+            yield x, th
+
+    c, note = None, reason
+    for _, x in _blocks(x_series, span):
+        sq += np.sum(x * x, axis=0)
+        pk = np.maximum(pk, np.max(np.abs(x), axis=0))
+    if reason is None:  # a second walk: one block in memory
+        try:
+            c = harmonics_blocks(walk(), n, res.orders, width)
+        except SignalError as exc:
+            note = f"harmonics could not be fitted: {exc}"
+            c = None
+    return np.sqrt(sq / n), pk, c, note
+
+
+def check_finite_blocks(res) -> None:
+    """:meth:`Results.check_finite` of a lazy Results, block by block (the same message)."""
+    for name, series in res.signals.items():
+        counts = np.zeros(series.shape[1], np.int64)
+        first = np.full(series.shape[1], -1, np.int64)
+        for a, x in series.blocks():
+            bad = ~np.isfinite(x)
+            if bad.any():
+                cols = bad.any(axis=0)
+                new = cols & (first < 0)
+                first[new] = a + np.argmax(bad[:, new], axis=0)
+                counts += bad.sum(axis=0)
+        if counts.any():
+            col = int(np.argmax(counts > 0))
+            raise SignalError(
+                f"signal '{name}' channel '{res.channels[name][col]}' has "
+                f"{int(counts[col])} non-finite values (NaN/inf), the first at "
+                f"t = {float(res.time_s[int(first[col])]):.6g} s: the run diverged or the "
+                "recording is corrupt")
+    for attr in ("speed_hz", "theta_rad"):
+        count, first = 0, None
+        for a, x in getattr(res, attr).blocks():
+            bad = ~np.isfinite(x)
+            if bad.any():
+                first = a + int(np.argmax(bad)) if first is None else first
+                count += int(bad.sum())
+        if first is not None:
+            raise SignalError(f"{attr} has {count} non-finite values (NaN/inf), the first at "
+                              f"t = {float(res.time_s[first]):.6g} s")

@@ -1,0 +1,146 @@
+"""A scenario run's chunk loop: inputs by chunk -> kernel -> recorder (memory or file).
+
+:func:`record_run` drives :func:`amblab.sim.simulate_chunks` with the loop's inputs
+(:class:`amblab.run_inputs.RunInputs`, or slices of the whole-run arrays a short run holds) and
+a :class:`amblab.recorder.Recorder`. Where the recorded series go:
+
+- in memory (arrays) when the run is short: ``stream=None`` and at most
+  :data:`STREAM_ABOVE_TICKS` ticks, or ``stream=False``;
+- otherwise to a temporary HDF5 file (``$AMBLAB_TMPDIR`` or the system's temporary
+  directory; the results layout, chunked and gzip compressed), read back lazily
+  (:mod:`amblab.results_lazy`) and removed with the last ``Results`` reading it;
+  :func:`amblab.write_results` copies it into the output directory.
+
+The stop contract: a block that stops the run at tick ``k`` (or a non-finite state) leaves the
+recorder, and the file, with the recorded ticks ``< k``; :attr:`RunRecord.end` carries the
+error (not raised) and the runner marks the results stopped in one place
+(``runner._stopped``) before raising it.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import h5py
+
+from .recorder import BUFFER_ROWS, Recorder
+from .results_io import write_rest, write_root_attrs
+from .results_lazy import H5Series, H5Store, LazySignals
+from .sim.simulate import Chunk, RunEnd, simulate_chunks
+
+__all__ = ["record_run", "RunRecord", "STREAM_ABOVE_TICKS", "STREAM_CHUNK_TICKS", "use_stream"]
+
+#: ``stream=None``: runs longer than this many ticks record to a file (100 s at 10 kHz: the
+#: recorded signals of mbc500-lqgi would take about 130 MB in memory)
+STREAM_ABOVE_TICKS = 1_000_000
+#: ticks per chunk of a streamed run (inputs and outputs of one chunk: about 15 MB there)
+STREAM_CHUNK_TICKS = 1 << 16
+
+
+def use_stream(scn, stream: bool | None) -> bool:
+    """Whether a run of ``scn`` records to a file (see the module docstring)."""
+    return bool(stream) if stream is not None else scn.n_steps > STREAM_ABOVE_TICKS
+
+
+@dataclass
+class RunRecord:
+    """What a run recorded.
+
+    Attributes
+    ----------
+    series : dict
+        ``time_s``, ``speed_hz``, ``theta_rad`` and each recorded signal: arrays, or
+        :class:`~amblab.results_lazy.H5Series` of :attr:`store`.
+    store : H5Store or None
+        The temporary file of a streamed run.
+    end : RunEnd
+        How the run ended (``end.error``: a stop, not raised).
+    n_rows : int
+        Recorded samples.
+    """
+
+    series: dict
+    store: H5Store | None
+    end: RunEnd
+    n_rows: int
+
+    def finish(self, res) -> None:
+        """Write the rest of the layout (scenario, meta, analysis, tables) into the file of
+        a streamed run: a complete ``results.h5``, also after a stop."""
+        if self.store is None:
+            return
+        self.store.close()
+        with h5py.File(self.store.path, "r+") as f:
+            write_rest(res, f)
+
+
+def record_run(scn, loop, record: list[str], channels: dict, units: dict,
+               progress: Callable[[int, int], None] | None = None, *,
+               stream: bool | None = None, chunk_steps: int | None = None,
+               buffer_rows: int | None = None) -> RunRecord:
+    """Simulate a built loop chunk by chunk and record it (see the module docstring).
+
+    Parameters
+    ----------
+    scn : Scenario
+    loop : runner.Loop
+        Built with ``stream=True`` (inputs by chunk) or not (whole-run arrays, sliced).
+    record : list of str
+        Signals to record.
+    channels, units : dict
+        Their channel names and units.
+    progress : callable, optional
+        ``progress(done_ticks, n_steps)``.
+    stream : bool or None
+        Record to a temporary file (None: when the run is long, :func:`use_stream`).
+    chunk_steps, buffer_rows : int, optional
+        Ticks per chunk (default 0.5 s of simulated time in memory,
+        :data:`STREAM_CHUNK_TICKS` to a file) and recorded rows per write.
+    """
+    spec, n, dt = scn.recording, scn.n_steps, scn.dt_s
+    to_file = use_stream(scn, stream)
+    if chunk_steps is None:
+        chunk_steps = STREAM_CHUNK_TICKS if to_file else max(1, int(0.5 / dt))
+    inputs = loop.inputs if loop.exo is None else None
+    if inputs is not None:
+        inputs.rewind()
+    path = store = f = None
+    if to_file:
+        fd, path = tempfile.mkstemp(prefix="amblab-run-", suffix=".h5",
+                                    dir=os.environ.get("AMBLAB_TMPDIR"))
+        os.close(fd)
+        store = H5Store(path, temporary=True)  # removed with the last Results reading it
+        f = h5py.File(path, "w", track_order=True)
+        write_root_attrs(f)
+    try:
+        rec = Recorder(spec, record, channels, units, dt, h5=f,
+                       buffer_rows=buffer_rows or BUFFER_ROWS,
+                       n_rows_total=None if to_file else spec.n_kept(n, dt))
+
+        def source(k0: int, k1: int) -> Chunk:
+            if inputs is not None:
+                c = inputs.chunk(k0, k1)
+            else:
+                sl = slice(k0, k1)
+                c = Chunk({k: v[sl] for k, v in loop.exo.items()}, loop.speed_hz[sl],
+                          loop.theta_rad[sl],
+                          None if loop.speed_meas_hz is None else loop.speed_meas_hz[sl],
+                          None if loop.theta_meas_rad is None else loop.theta_meas_rad[sl])
+            rec.inputs(k0, c.speed_hz, c.theta_rad)
+            return c
+
+        end = simulate_chunks(loop.program, n, source, rec, record=record, progress=progress,
+                              chunk_steps=chunk_steps)
+        n_rows = rec.close()
+    finally:
+        if f is not None:
+            f.close()
+    if store is None:
+        arrays = rec.arrays()
+        return RunRecord(arrays, None, end, n_rows)
+    series = {k: H5Series(store, k) for k in ("time_s", "speed_hz", "theta_rad")}
+    series.update(LazySignals(store, record))
+    return RunRecord(series, store, end, n_rows)
