@@ -135,6 +135,13 @@ def record_run(scn, loop, record: list[str], channels: dict, units: dict,
         end = simulate_chunks(loop.program, n, source, rec, record=record, progress=progress,
                               chunk_steps=chunk_steps)
         n_rows = rec.close()
+    except BaseException:  # an input error, Ctrl-C: no temporary file left behind
+        if f is not None:
+            f.close()
+            f = None
+            store.release()
+            os.unlink(path)
+        raise
     finally:
         if f is not None:
             f.close()
