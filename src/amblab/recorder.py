@@ -2,12 +2,13 @@
 
 :class:`Recorder` receives each chunk of ticks from :func:`amblab.sim.simulate_chunks` (the
 recorded signals, and the speed and angle of the same ticks from the run's inputs), filters
-and decimates them (:mod:`amblab.recording`), keeps the recorded ticks in a buffer of
-``buffer_rows`` rows and appends full buffers to the HDF5 datasets of the results layout
-(:func:`amblab.results_io.create_series`: the same dataset names, attributes, links and
-dimension scales as a file written at the end; chunked by ``buffer_rows`` rows and gzip
-compressed). Memory: one buffer, one chunk and the filters' states, whatever the duration.
-Without a file (``h5=None``) the buffers are kept in memory and joined at the end.
+and decimates them (:mod:`amblab.recording`) and appends the recorded ticks to the HDF5
+datasets of the results layout (:func:`amblab.results_io.create_series`: the same dataset
+names, attributes, links and dimension scales as a file written at the end; chunks of
+``buffer_rows`` rows, shuffle + gzip, compressed in threads by
+:class:`amblab.h5_chunks.ChunkWriter`). Memory: a few chunks and the filters' states,
+whatever the duration. Without a file (``h5=None``) the rows go into arrays of the whole
+run's length, allocated at the start.
 
 After :meth:`Recorder.close` the file holds every recorded tick before the end (or the stop)
 of the run; the runner then writes the rest of the layout (meta, analysis, tables) into it.
@@ -19,6 +20,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from .h5_chunks import ChunkWriter
 from .recording import Decimator, RecordSpec
 from .results_io import create_series
 
@@ -65,8 +67,7 @@ class Recorder:
                   "shuffle": True}
             layout = {"time_s": 0, "speed_hz": 0, "theta_rad": 0, **self.widths}
             self.ds = create_series(h5, layout, channels, units, gz, self.buffer_rows)
-        self._buf: dict[str, list[np.ndarray]] = {k: [] for k in self._keys()}
-        self._held = 0       # rows in the buffer
+            self._writer = ChunkWriter(self.ds, self.buffer_rows, STREAM_GZIP_LEVEL)
         self._mem = None
         if h5 is None:
             total = int(n_rows_total or 0)
@@ -101,28 +102,13 @@ class Recorder:
                 self._mem[key][self.n_rows : self.n_rows + keep.size] = val
             self.n_rows += keep.size
             return
-        for key, val in rows.items():
-            self._buf[key].append(val)
-        self._held += keep.size
-        if self._held >= self.buffer_rows:
-            self._flush()
-
-    def _flush(self) -> None:
-        if self._held == 0:
-            return
-        for key in self._keys():
-            block = np.concatenate(self._buf[key])
-            self._buf[key] = []
-            ds = self.ds[key]
-            ds.resize(self.n_rows + block.shape[0], axis=0)
-            ds[self.n_rows:] = block
-        self.n_rows += self._held
-        self._held = 0
+        self._writer.append(rows)
+        self.n_rows = self._writer.n_rows
 
     def close(self) -> int:
         """Write what the buffer holds; returns the number of recorded rows."""
-        self._flush()
         if self.ds is not None:
+            self.n_rows = self._writer.close()
             self.ds["time_s"].file.flush()
         return self.n_rows
 
