@@ -143,6 +143,9 @@ def test_chunked_file_is_the_usual_results_file(pair, tmp_path):
     t, y = back.read("y", 1.0, 1.25)
     k0, k1 = np.searchsorted(mem.time_s, [1.0, 1.25])
     assert np.array_equal(t, mem.time_s[k0:k1]) and np.array_equal(y, mem.signals["y"][k0:k1])
+    view = chunked.window_view()  # what the figures of a lazy Results are drawn from
+    assert not view.lazy and view.time_s[0] == 0.0
+    assert np.array_equal(view.signals["u"], mem.signals["u"][: len(view.time_s)])
     summary = json.loads((tmp_path / "chunked" / "summary.json").read_text())
     assert summary["windows"] == json.loads(json.dumps(s_chunked["windows"]))
 

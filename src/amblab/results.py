@@ -270,6 +270,42 @@ class Results:
         i1 = len(t) if end_s is None else _searchsorted(t, end_s)
         return np.asarray(t[i0:i1]), np.asarray(self.signals[name][i0:i1])
 
+    def window_view(self, max_rows: int = 1 << 21) -> Results:
+        """A Results in memory holding the samples of the analysis windows: what the figures
+        of a lazy Results are drawn from (memory for the windows, not for the run).
+
+        From the first window's start to the last window's end (and the sample after it)
+        when that is at most ``max_rows`` samples, else each window (and the sample after
+        it) alone, the time keeping its gaps (a trace then bridges them).
+        """
+        t = self.time_s
+        n = len(t)
+        spans = sorted((_searchsorted(t, w.start_s), min(n, _searchsorted(t, w.end_s) + 1))
+                       for w in self.windows)
+        if max(b for _, b in spans) - spans[0][0] <= max_rows:
+            merged = [[spans[0][0], max(b for _, b in spans)]]
+        else:
+            merged = []
+            for a, b in spans:
+                if merged and a <= merged[-1][1]:
+                    merged[-1][1] = max(merged[-1][1], b)
+                else:
+                    merged.append([a, b])
+
+        def take(x):
+            return np.concatenate([np.asarray(x[a:b]) for a, b in merged])
+
+        view = Results(time_s=take(t),
+                       signals={k: take(v) for k, v in self.signals.items()},
+                       channels=self.channels, units=self.units, speed_hz=take(self.speed_hz),
+                       theta_rad=take(self.theta_rad), scenario_toml=self.scenario_toml,
+                       meta=dict(self.meta), windows=list(self.windows), orders=self.orders,
+                       summary_signals=self.summary_signals, tables=self.tables,
+                       variants={k: v.window_view() if v.lazy else v
+                                 for k, v in self.variants.items()}, loop=self.loop)
+        view._loop_source = getattr(self, "_loop_source", None)
+        return view
+
     def __repr__(self) -> str:
         from .results_export import results_repr
 
@@ -304,8 +340,10 @@ class Results:
 
     @property
     def dt_s(self) -> float:
-        """Sample period [s]: ``meta["dt_s"]`` if given, else the median time step."""
-        dt = self.meta.get("dt_s") if isinstance(self.meta, Mapping) else None
+        """Sample period [s] of the series: ``meta["record_dt_s"]`` (a decimated record) or
+        ``meta["dt_s"]`` if given, else the median time step."""
+        meta = self.meta if isinstance(self.meta, Mapping) else {}
+        dt = meta.get("record_dt_s", meta.get("dt_s"))
         if isinstance(dt, int | float) and not isinstance(dt, bool) and dt > 0:
             return float(dt)
         return float(np.median(np.diff(self.time_s)))
@@ -622,6 +660,13 @@ class Results:
         """
         from . import plots
 
+        if self.lazy:  # a long run: the figures of its analysis windows (window_view)
+            self.check_finite()
+            view = self.window_view()
+            out = plots.figures(view) if outdir is None else plots.plot_all(
+                view, Path(outdir), show=show)
+            self.loop = view.loop or self.loop
+            return out
         self.check_finite()
         for v in self.variants.values():
             v.check_finite()
