@@ -42,7 +42,7 @@ from .results_io import (
     write_rest,
     write_results,
 )
-from .results_lazy import H5Store, is_lazy
+from .results_lazy import H5Store, KeepOpen, is_lazy, searchsorted, window_view
 from .window import Window
 
 __all__ = ["Window", "Results", "write_results", "FORMAT_NAME", "FORMAT_VERSION"]
@@ -266,45 +266,14 @@ class Results:
         if name not in self.signals:
             raise ConfigError("name", name, f"a recorded signal: one of {list(self.signals)}")
         t = self.time_s
-        i0 = 0 if start_s is None else _searchsorted(t, start_s)
-        i1 = len(t) if end_s is None else _searchsorted(t, end_s)
+        i0 = 0 if start_s is None else searchsorted(t, start_s)
+        i1 = len(t) if end_s is None else searchsorted(t, end_s)
         return np.asarray(t[i0:i1]), np.asarray(self.signals[name][i0:i1])
 
     def window_view(self, max_rows: int = 1 << 21) -> Results:
         """A Results in memory holding the samples of the analysis windows: what the figures
-        of a lazy Results are drawn from (memory for the windows, not for the run).
-
-        From the first window's start to the last window's end (and the sample after it)
-        when that is at most ``max_rows`` samples, else each window (and the sample after
-        it) alone, the time keeping its gaps (a trace then bridges them).
-        """
-        t = self.time_s
-        n = len(t)
-        spans = sorted((_searchsorted(t, w.start_s), min(n, _searchsorted(t, w.end_s) + 1))
-                       for w in self.windows)
-        if max(b for _, b in spans) - spans[0][0] <= max_rows:
-            merged = [[spans[0][0], max(b for _, b in spans)]]
-        else:
-            merged = []
-            for a, b in spans:
-                if merged and a <= merged[-1][1]:
-                    merged[-1][1] = max(merged[-1][1], b)
-                else:
-                    merged.append([a, b])
-
-        def take(x):
-            return np.concatenate([np.asarray(x[a:b]) for a, b in merged])
-
-        view = Results(time_s=take(t),
-                       signals={k: take(v) for k, v in self.signals.items()},
-                       channels=self.channels, units=self.units, speed_hz=take(self.speed_hz),
-                       theta_rad=take(self.theta_rad), scenario_toml=self.scenario_toml,
-                       meta=dict(self.meta), windows=list(self.windows), orders=self.orders,
-                       summary_signals=self.summary_signals, tables=self.tables,
-                       variants={k: v.window_view() if v.lazy else v
-                                 for k, v in self.variants.items()}, loop=self.loop)
-        view._loop_source = getattr(self, "_loop_source", None)
-        return view
+        of a lazy Results are drawn from (:func:`amblab.results_lazy.window_view`)."""
+        return window_view(self, max_rows)
 
     def __repr__(self) -> str:
         from .results_export import results_repr
@@ -390,8 +359,8 @@ class Results:
             sentence saying why harmonics are omitted.
         """
         t = self.time_s
-        i0 = _searchsorted(t, window.start_s)
-        i1 = _searchsorted(t, window.end_s)
+        i0 = searchsorted(t, window.start_s)
+        i1 = searchsorted(t, window.end_s)
         if i1 - i0 < 2:
             raise ConfigError(
                 f"window '{window.name}'",
@@ -620,7 +589,7 @@ class Results:
         if not path.is_file():
             raise ConfigError("path", str(path), "an existing amblab results file (.h5)")
         store = H5Store(path, temporary=temporary) if lazy else None
-        with h5py.File(path, "r") if store is None else _keep_open(store) as f:
+        with h5py.File(path, "r") if store is None else KeepOpen(store) as f:
             fmt = _attr_str(f.attrs.get("format"))
             if fmt != FORMAT_NAME:
                 raise ConfigError(
@@ -700,27 +669,6 @@ def _float_array(value: object, field_name: str) -> np.ndarray:
 def _check_name(name: object, field_name: str) -> None:
     if not isinstance(name, str) or not name or "/" in name or name in (".", ".."):
         raise ConfigError(f"{field_name} name", name, "a non-empty string without '/'")
-
-
-class _keep_open:
-    """``with`` on a store's file without closing it (a lazy Results keeps reading it)."""
-
-    def __init__(self, store: H5Store) -> None:
-        self.store = store
-
-    def __enter__(self) -> h5py.File:
-        return self.store.file()
-
-    def __exit__(self, *exc) -> None:
-        if exc[0] is not None:
-            self.store.close()
-
-
-def _searchsorted(t, value: float) -> int:
-    """``numpy.searchsorted(t, value, side="left")`` of an array or a lazy series."""
-    if is_lazy(t):
-        return t.searchsorted(value)
-    return int(np.searchsorted(t, value, side="left"))
 
 
 def _order_key(order: float) -> str:

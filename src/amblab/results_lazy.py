@@ -19,7 +19,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-__all__ = ["H5Store", "H5Series", "LazySignals", "BLOCK_ROWS", "is_lazy"]
+__all__ = ["H5Store", "H5Series", "LazySignals", "BLOCK_ROWS", "is_lazy", "KeepOpen",
+           "searchsorted", "window_view"]
 
 #: rows per block when a series is walked by :meth:`H5Series.blocks`
 BLOCK_ROWS = 1 << 18
@@ -155,3 +156,60 @@ class LazySignals(Mapping):
 def is_lazy(x: object) -> bool:
     """True for an :class:`H5Series`."""
     return isinstance(x, H5Series)
+
+
+class KeepOpen:
+    """``with`` on a store's file without closing it (a lazy Results keeps reading it)."""
+
+    def __init__(self, store: H5Store) -> None:
+        self.store = store
+
+    def __enter__(self) -> h5py.File:
+        return self.store.file()
+
+    def __exit__(self, *exc) -> None:
+        if exc[0] is not None:
+            self.store.close()
+
+
+def searchsorted(t, value: float) -> int:
+    """``numpy.searchsorted(t, value, side="left")`` of an array or a lazy series."""
+    if is_lazy(t):
+        return t.searchsorted(value)
+    return int(np.searchsorted(t, value, side="left"))
+
+
+def window_view(res, max_rows: int = 1 << 21):
+    """A Results in memory holding the samples of the analysis windows: what the figures
+    of a lazy Results are drawn from (memory for the windows, not for the run).
+
+    From the first window's start to the last window's end (and the sample after it)
+    when that is at most ``max_rows`` samples, else each window (and the sample after
+    it) alone, the time keeping its gaps (a trace then bridges them).
+    """
+    t = res.time_s
+    n = len(t)
+    spans = sorted((searchsorted(t, w.start_s), min(n, searchsorted(t, w.end_s) + 1))
+                   for w in res.windows)
+    if max(b for _, b in spans) - spans[0][0] <= max_rows:
+        merged = [[spans[0][0], max(b for _, b in spans)]]
+    else:
+        merged = []
+        for a, b in spans:
+            if merged and a <= merged[-1][1]:
+                merged[-1][1] = max(merged[-1][1], b)
+            else:
+                merged.append([a, b])
+
+    def take(x):
+        return np.concatenate([np.asarray(x[a:b]) for a, b in merged])
+
+    view = type(res)(time_s=take(t), signals={k: take(v) for k, v in res.signals.items()},
+                     channels=res.channels, units=res.units, speed_hz=take(res.speed_hz),
+                     theta_rad=take(res.theta_rad), scenario_toml=res.scenario_toml,
+                     meta=dict(res.meta), windows=list(res.windows), orders=res.orders,
+                     summary_signals=res.summary_signals, tables=res.tables,
+                     variants={k: v.window_view() if v.lazy else v
+                               for k, v in res.variants.items()}, loop=res.loop)
+    view._loop_source = getattr(res, "_loop_source", None)
+    return view
