@@ -9,8 +9,9 @@ its wall time (run + files, imports excluded) and its peak RSS (``ru_maxrss``).
 ``--baseline-src DIR`` (main exported with ``git archive``) runs the same in that tree, in
 the same session, interleaved; the baseline skips durations above ``--baseline-max-s``
 (default 600 s: main keeps every tick in memory, an hour needs about 11 GB).
-Both trees first run a 1 s warm-up with ``AMBLAB_KERNEL=specialized`` so that every measured
-run uses the cached specialized kernel (``kernel="auto"``) and no compilation is timed.
+Both trees first run the 2 s example twice (default, then ``AMBLAB_KERNEL=specialized``) so
+that no compilation is timed and every measured run uses the cached specialized kernel
+(``kernel="auto"`` takes it when it was generated for the structure).
 
     python benchmarks/long_run.py [--durations 60 600 3600] [--baseline-src DIR] [--json]
 """
@@ -73,8 +74,11 @@ def main(argv: list[str] | None = None) -> int:
     trees = {"this": SRC}
     if args.baseline_src:
         trees["baseline"] = Path(args.baseline_src) / "src"
-    for src in trees.values():  # warm-up: the specialized kernel generated and cached
-        _child(src, 1.0, workdir, {"AMBLAB_KERNEL": "specialized"})
+    for src in trees.values():  # warm-up: both kernels compiled and cached (not timed)
+        for env in ({}, {"AMBLAB_KERNEL": "specialized"}):
+            r = _child(src, 2.0, workdir, env)
+            if "error" in r:
+                raise SystemExit(f"warm-up failed in {src}: {r['error']}")
     rows = []
     for dur in args.durations:
         for name, src in trees.items():
