@@ -45,6 +45,10 @@ type = "lti"
 on_s = 0.6
 num = [0.02, -0.018]
 den = [1.0, -0.9]
+
+[[variant]]
+name = "no plug-in"
+plugin = []
 """
 FULL = BASE.replace('preset = "mbc500"', 'preset = "mbc500"\nrotor_mass_kg = 2.0') + EXTRA
 
@@ -116,6 +120,10 @@ def test_chunked_run_gives_the_in_memory_summary(pair):
     _compare(meta, {k: s_chunked["meta"][k] for k in meta}, "meta", 1.0, bad)
     for key in ("windows", "tables", "iso", "orders"):
         _compare(s_mem[key], s_chunked[key], key, 1.0, bad)
+    assert list(s_mem["variants"]) == ["no plug-in"] and chunked.variants["no plug-in"].lazy
+    for key in ("windows", "iso"):  # a variant's run, chunked to its own file
+        _compare(s_mem["variants"]["no plug-in"][key], s_chunked["variants"]["no plug-in"][key],
+                 f"variant/{key}", 1.0, bad)
     assert not bad, bad[:5]
 
 
@@ -135,6 +143,8 @@ def test_chunked_file_is_the_usual_results_file(pair, tmp_path):
             assert fb[name].chunks is not None and fb[name].compression == "gzip"
             assert np.array_equal(fa[name][()], fb[name][()])
         assert list(fa["signals"]) == list(fb["signals"])
+        v = "variants/no plug-in/signals/ym"  # a lazy variant copied block by block
+        assert fb[v].compression == "gzip" and np.array_equal(fa[v][()], fb[v][()])
     ds = xr.open_dataset(files["results.h5"], group="signals", engine="h5netcdf")
     assert list(ds["y"].coords["y_channel"].values) == ["XT", "XR", "YT", "YR"]
     assert np.array_equal(ds["y"].values, mem.signals["y"])
