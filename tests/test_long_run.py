@@ -252,10 +252,12 @@ def test_stopped_run_leaves_a_readable_file():
             amblab.run(text, certify_first=False, stream=stream, chunk_steps=777)
         errs.append(err.value)
     mem, filed = errs[0].results, errs[1].results
-    assert filed.lazy and filed.meta["stopped"]["tick"] == mem.meta["stopped"]["tick"]
+    assert filed.lazy and filed.meta["n_steps_run"] == mem.meta["n_steps_run"]
     back = amblab.Results.from_hdf5(filed.h5_path)
-    tick = back.meta["stopped"]["tick"]
-    assert "non-finite" in back.meta["stopped"]["error"]
+    tick = back.meta["n_steps_run"]
+    assert back.meta["stopped"]["reason"] == "non-finite"
+    assert back.meta["stopped"]["block"] == "plugin0"
+    assert back.meta["stopped"]["t_s"] == pytest.approx(tick * 1e-4, rel=1e-12)
     assert len(back.time_s) == tick == len(mem.time_s) and 0 < tick < 20_000
     for name in mem.signals:
         assert np.array_equal(back.signals[name], mem.signals[name], equal_nan=True)

@@ -13,8 +13,9 @@ a :class:`amblab.recorder.Recorder`. Where the recorded series go:
 
 The stop contract: a block that stops the run at tick ``k`` (or a non-finite state) leaves the
 recorder, and the file, with the recorded ticks ``< k``; :attr:`RunRecord.end` carries the
-error (not raised) and the runner marks the results stopped in one place
-(``runner._stopped``) before raising it.
+error (not raised) and the runner hands it to :func:`amblab.stopped.stopped_results` (the
+results up to the stop, marked, the file completed by :meth:`RunRecord.finish`, attached as
+``error.results``), which raises it.
 """
 
 from __future__ import annotations

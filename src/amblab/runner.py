@@ -49,6 +49,7 @@ from .design_cache import DESIGN_CACHE, design_key, speed_signature
 from .design_model import design_table, plant_from_table
 from .errors import ScenarioError
 from .guards import check_stabilized, design_errors
+from .limits import add_actuator, add_adc, add_checks
 from .loop_checks import check_zone, loop_report, loop_responses_source, zone_warning
 from .measurement import sensor_gains
 from .plants.base import Plant
@@ -61,6 +62,7 @@ from .sim import LoopBuilder, Program
 from .sim.certify import MAX_PERIOD_TICKS, Certificate, certify
 from .stabilizers.cross_feedback import report_speeds
 from .stabilizers.from_table import STABILIZERS
+from .stopped import stopped_results
 from .user_systems import controller_table
 
 __all__ = ["run", "build_loop", "Loop", "resolve_plant", "PLUGINS"]
@@ -117,6 +119,7 @@ class Loop:
     design_plant: Plant | None = None
     stability: StabilityReport | None = None
     warnings: list[str] = field(default_factory=list)
+    limits: dict = field(default_factory=dict)  # the physical limits in the loop (limits.py)
     inputs: RunInputs | None = None
     speed_stats: SpeedStats | None = None
 
@@ -174,7 +177,7 @@ def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = F
     b = LoopBuilder(scn.dt_s)
     b.signal("d_out", p)
     b.signal("d_sens", p)
-    inputs = ["u"]
+    inputs = [add_actuator(b, scn.limits, "u", plant)]  # u, or u_amp after DAC/amplifier
     if plant.n_disturbance:
         b.signal("d_in", plant.n_disturbance)
         inputs.append("d_in")
@@ -196,7 +199,7 @@ def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = F
         b.sum("ym", [("y_s", 1.0), ("d_sens", 1.0)])
     if plant.estimates:  # performance estimated from the measured outputs (signal z_est)
         b.gain("Z_est", plant.estimate_matrix, u="ym", y="z_est")
-    b.sum("e", [("ym", -1.0)])
+    b.sum("e", [(add_adc(b, scn.limits, "ym", plant), -1.0)])  # ym, or ym_adc
     if callable(c1) and not isinstance(c1, control.LTI):
         c1_at = c1
         c1 = c1_at(stats.mean if stats else float(np.mean(speed)))
@@ -246,9 +249,10 @@ def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = F
         b.sum(u_out, terms["control"])
     if scn.computation_delay_samples:  # the command computed at t_k is applied later
         b.delay("u", u_out, scn.computation_delay_samples)
+    used = add_checks(b, scn.limits, plant, scn.computation_delay_samples)
     loop = Loop(b.build(), plant, design, c1, exo, speed, theta, on_times, reports,
                 speed_m, theta_m, model)
-    loop.stability = stability
+    loop.stability, loop.limits = stability, used
     loop.inputs, loop.speed_stats = src, stats
     return loop
 
@@ -409,7 +413,8 @@ def run(scenario: Scenario | str, *, plant=None, controller=None,
 
 def _record_names(scn: Scenario, loop: Loop) -> list[str]:
     return scn.record or (["y", "ym", "u", "e"] + (["z"] if loop.plant.performance else [])
-                          + (["z_est"] if loop.plant.estimates else []))
+                          + (["z_est"] if loop.plant.estimates else [])
+                          + (["u_amp"] if "u_amp" in loop.program.signals else []))
 
 
 def _check_signals(scn: Scenario, loop: Loop) -> None:
@@ -443,6 +448,8 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
             "spectral_radius": cert.spectral_radius.tolist(),
             "spectral_radius_before_switch_on": cert.spectral_radius_off.tolist(),
         }
+        if cert.notes:  # what the certificate assumes (nonlinear blocks by their stand-ins)
+            meta["certificate"]["assumes"] = list(cert.notes)
     if loop.stability is not None:
         meta["stability"] = loop.stability.as_dict()
     if loop.warnings:
@@ -462,6 +469,7 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     if loop.plugin_reports:
         meta["plugin_reports"] = loop.plugin_reports
     record = _record_names(scn, loop)
+    meta["limits"] = loop.limits
     chans, units = _channels(record, loop)
     if not scn.recording.trivial:
         meta["record_every"] = scn.recording.every
@@ -479,6 +487,9 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
         meta["recorded_to_file"] = True
     ser = rec.series
     windows = [Window(w.name, w.start_s, w.end_s) for w in scn.windows]
+    if rec.end.stopped:  # the results up to the stop, marked (amblab.stopped); raises
+        stopped_results(rec.end.error, scn, loop, ser, meta, chans, units, windows,
+                        n_ticks=rec.end.n_done, store=rec.store, finish=rec.finish)
     signals = [s for s in scn.signals if s in record]
     res = Results(time_s=ser["time_s"], signals={k: ser[k] for k in record}, channels=chans,
                   units=units, speed_hz=ser["speed_hz"], theta_rad=ser["theta_rad"],
@@ -486,8 +497,6 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
                   summary_signals=signals, tables={})
     if rec.store is not None:
         res._store = rec.store
-    if rec.end.stopped:
-        _stopped(res, rec)
     conv = _convergence(ser, loop, scn, chans)
     if conv:
         res.tables["convergence_s"] = conv
@@ -503,25 +512,13 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     return res
 
 
-def _stopped(res: Results, rec) -> None:
-    """The one place a stopped run is handled: the results of the ticks before the stop are
-    marked (``meta["stopped"]``), completed on file (a streamed run) and attached to the
-    error (``error.results``), which is raised."""
-    err = rec.end.error
-    res.meta["stopped"] = {"tick": rec.end.n_done, "t_s": rec.end.n_done * res.meta["dt_s"],
-                           "recorded_samples": rec.n_rows, "error": str(err)}
-    rec.finish(res)
-    err.results = res
-    raise err
-
-
 def _channels(record: list[str], loop: Loop) -> tuple[dict, dict]:
     """Channel names and units of the recorded signals."""
     p = loop.plant
     chans, units = {}, {}
     for name in record:
         w = loop.program.width(name)
-        if name in ("u", "u_c"):
+        if name in ("u", "u_c", "u_amp"):
             chans[name], units[name] = list(p.inputs), list(p.input_units)
         elif name == "d_in":
             chans[name], units[name] = list(p.disturbance_names), list(p.disturbance_units)

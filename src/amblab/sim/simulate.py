@@ -73,25 +73,35 @@ def run_ticks(prog: Program, k0: int, k1: int, t_base: float, sim: SimState, exo
                         info, check_every, row0)
 
 
-def stop_error(prog: Program, status: int, info: np.ndarray, t_base: float = 0.0) -> Exception:
-    """The amblab error of a kernel stop (``status != 0``), naming the block and the time."""
+def stop_error(prog: Program, status: int, info: np.ndarray, t_base: float = 0.0,
+               speed_hz: float = 0.0) -> Exception:
+    """The amblab error of a kernel stop (``status != 0``), naming the block and the time.
+
+    The error carries ``exc.stop``: ``{"reason", "block", "t_s", "speed_hz", ...}`` (the
+    kind adds e.g. ``"plane"`` or ``"channel"``; a non-finite state adds ``"state"``).
+    """
     tick = int(info[0])
     t = t_base + tick * prog.dt
     if status == K.STATUS_NONFINITE:
-        where = ""
+        where, block, state = "", None, None
         i = int(info[2])
         for name, spans in prog.state_slices.items():
             pos = 0
             for a_, b_ in spans:
                 if a_ <= i < b_:
                     where = f" in block {name!r} (state {pos + i - a_})"
+                    block, state = name, pos + i - a_
                 pos += b_ - a_
-        return SimulationError(
-            f"the loop state became non-finite by t = {t:.6g} s (tick {tick}){where}: the loop "
-            "as simulated is unstable; certify the design before simulating")
+        exc = SimulationError(
+            f"the loop state became non-finite by t = {t:.6g} s (tick {tick}, speed "
+            f"{speed_hz:.6g} Hz){where}: the loop as simulated is unstable; certify the "
+            "design before simulating")
+        exc.stop = {"reason": "non-finite", "block": block, "state": state, "t_s": t,
+                    "speed_hz": float(speed_hz)}
+        return exc
     piece = int(info[1])
     spec = prog.specs[prog.piece_spec[piece]]
-    return BLOCKS[spec.kind].error(status, info[2:K.INFO_SIZE - 1], spec.name, t)
+    return BLOCKS[spec.kind].stop_error(spec, status, info[2:K.INFO_SIZE - 1], t, speed_hz)
 
 
 def _choose_kernel(prog: Program, kernel: str, n_steps: int, exo_idx, rec_idx):
@@ -174,7 +184,11 @@ def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | Non
     Raises
     ------
     SimulationError
-        If the state becomes non-finite (an unstable loop), naming the time.
+        If the state becomes non-finite (an unstable loop) or a block stops the run (a
+        touchdown, :class:`~amblab.errors.TouchdownError`; a diverged signal), naming the
+        block, the time and the speed. It carries ``exc.stop`` (the stop record, see
+        :func:`stop_error`) and ``exc.partial``: the recorded signals (and ``"t_s"``) of the
+        ticks before the stop, the same dict this function returns for a whole run.
     """
     n_steps = int(n_steps)
     if n_steps < 1:
@@ -216,7 +230,10 @@ def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | Non
 
     end = _drive(prog, n_steps, fetch, rec_idx_arr, exo_idx, rec, None, st, chunk_steps,
                  kernel, progress)
-    if end.error is not None:
+    if end.error is not None:  # the record up to the last whole tick travels with it
+        tick = end.n_done
+        end.error.partial = {name: rec[:tick, a_:b_] for name, (a_, b_) in rec_slices.items()}
+        end.error.partial["t_s"] = np.arange(tick) * prog.dt
         raise end.error
     out = {name: rec[:, a_:b_] for name, (a_, b_) in rec_slices.items()}
     out["t_s"] = np.arange(n_steps) * prog.dt
@@ -256,7 +273,8 @@ def _drive(prog: Program, n_steps: int, fetch, rec_idx, exo_idx, rec, emit, st: 
             stop = int(info[0])  # the tick that stopped the run: ticks before it are recorded
             if emit is not None and stop > k:
                 emit(k, stop, rec[k - row0 : stop - row0])
-            return RunEnd(stop, stop_error(prog, status, info), status)
+            err = stop_error(prog, status, info, speed_hz=float(speed[stop - row0]))
+            return RunEnd(stop, err, status)
         if emit is not None:
             emit(k, k1, rec[k - row0 : k1 - row0])
         k = k1
