@@ -47,16 +47,18 @@ from .analysis.tables import TABLES, compute_across_runs, compute_tables
 from .compare import comparison_table
 from .design_cache import DESIGN_CACHE, design_key, speed_signature
 from .design_model import design_table, plant_from_table
-from .errors import ScenarioError, SimulationError
+from .errors import ScenarioError
 from .guards import check_stabilized, design_errors
 from .limits import add_actuator, add_adc, add_checks
 from .loop_checks import check_zone, loop_report, loop_responses_source, zone_warning
-from .measurement import measured_speed_angle, sensor_gains
+from .measurement import sensor_gains
 from .plants.base import Plant
 from .plugins import COMMON_PLUGIN_KEYS, INJECT_POINTS, PLUGINS, PluginContext
 from .results import Results, Window
+from .run_inputs import RunInputs, SpeedStats
+from .run_record import record_run, use_stream
 from .scenario import Scenario, load_scenario, scenario_from_dict
-from .sim import LoopBuilder, Program, simulate
+from .sim import LoopBuilder, Program
 from .sim.certify import MAX_PERIOD_TICKS, Certificate, certify
 from .stabilizers.cross_feedback import report_speeds
 from .stabilizers.from_table import STABILIZERS
@@ -118,45 +120,29 @@ class Loop:
     stability: StabilityReport | None = None
     warnings: list[str] = field(default_factory=list)
     limits: dict = field(default_factory=dict)  # the physical limits in the loop (limits.py)
+    inputs: RunInputs | None = None
+    speed_stats: SpeedStats | None = None
 
 
-def _disturbance_arrays(scn: Scenario, plant: Plant, speed: np.ndarray, theta: np.ndarray):
-    n = scn.n_steps
-    p = len(plant.outputs)
-    out = {"d_out": np.zeros((n, p)), "d_sens": np.zeros((n, p)),
-           "d_in": np.zeros((n, plant.n_disturbance))}
-    for i, d in enumerate(scn.disturbances):
-        if d.type == "unbalance" and d.kind == "runout":
-            target = "d_out"
-        elif d.where == "input":
-            target = "d_in"
-        else:
-            target = "d_sens"
-        names = plant.outputs if target != "d_in" else plant.disturbance_names
-        sig = d.evaluate(theta, speed, scn.dt_s)
-        for ch, x in sig.items():
-            if ch not in names:
-                what = "disturbance inputs" if target == "d_in" else "outputs"
-                raise ScenarioError(f"disturbance[{i}].channels", ch,
-                                    f"a channel of the plant's {what}: {names}")
-            out[target][:, names.index(ch)] += x
-    return out
-
-
-def _speed_grid(speed: np.ndarray) -> list[float]:
+def _speed_grid(speed: np.ndarray | SpeedStats) -> list[float]:
     """9 speeds [Hz] over the run's range (one if the speed is constant)."""
-    lo, hi = float(np.min(speed)), float(np.max(speed))
+    if isinstance(speed, SpeedStats):
+        lo, hi = speed.min, speed.max
+    else:
+        lo, hi = float(np.min(speed)), float(np.max(speed))
     return list(np.linspace(lo, hi, 9)) if hi > lo else [lo]
 
 
-def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
+def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = False) -> Loop:
     """Build the loop of a scenario (plant, stabilizer, plug-ins, disturbances).
 
     The stabilizer and the plug-ins are designed on the design model and taken from
     :data:`amblab.design_cache.DESIGN_CACHE` when the same design was made before.
     ``stability_report=False`` leaves out the stability report (``Loop.stability`` None)
     unless ``[checks] max_zone`` needs it: a sweep reads the peak |S| of the loop as
-    implemented instead (:mod:`amblab.sweeps.sensitivity`).
+    implemented instead (:mod:`amblab.sweeps.sensitivity`). ``stream=True`` makes no
+    whole-run input arrays (``Loop.exo``, ``speed_hz``, ... are None; ``Loop.inputs`` makes
+    them by chunk: a long run, :mod:`amblab.recording`).
     """
     plant = resolve_plant(scn.plant)
     source, dfield = design_table(scn)
@@ -175,10 +161,18 @@ def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
         with design_errors("stabilizer", scn.stabilizer):  # e.g. gains that overflow the loop
             stability = loop_report(plant, c1_at or (lambda _s: c1), coarse, c1_at is not None)
         check_zone(stability, scn.max_zone, scn.label)
-    speed, theta = scn.speed.samples(scn.dt_s, scn.n_steps)
-    speed_m, theta_m = measured_speed_angle(scn.measurement, speed, theta, scn.dt_s)
+    src = RunInputs(scn, plant)
+    if stream:  # a long run: statistics by chunk, the arrays made as the run goes
+        stats = src.speed_stats()
+        theta = speed_m = theta_m = exo = None
+        speed = src.speed_angle(0, scn.n_steps)[0] if scn.plugins else None  # designs
+    else:
+        c = src.chunk(0, scn.n_steps)
+        speed, theta, speed_m, theta_m = c.speed_hz, c.theta_rad, c.speed_meas_hz, \
+            c.theta_meas_rad
+        exo = dict(c.exo)
+        stats = None
     gains = sensor_gains(scn.measurement, plant.outputs)
-    exo = _disturbance_arrays(scn, plant, speed, theta)
     p = len(plant.outputs)
     b = LoopBuilder(scn.dt_s)
     b.signal("d_out", p)
@@ -187,9 +181,9 @@ def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
     if plant.n_disturbance:
         b.signal("d_in", plant.n_disturbance)
         inputs.append("d_in")
-    else:
+    elif exo is not None:
         exo.pop("d_in")
-    grid = _speed_grid(speed) if plant.speed_dependent else None
+    grid = _speed_grid(stats or speed) if plant.speed_dependent else None
     if plant.performance:
         q = len(plant.performance)
         b.plant("P", plant, u=inputs, y="y_all", speed_grid_hz=grid)
@@ -208,14 +202,14 @@ def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
     b.sum("e", [(add_adc(b, scn.limits, "ym", plant), -1.0)])  # ym, or ym_adc
     if callable(c1) and not isinstance(c1, control.LTI):
         c1_at = c1
-        c1 = c1_at(float(np.mean(speed)))
+        c1 = c1_at(stats.mean if stats else float(np.mean(speed)))
     else:
         c1_at = None
-    mean_hz = float(np.mean(speed))
+    mean_hz = stats.mean if stats else float(np.mean(speed))
     check_stabilized(model.statespace(mean_hz), c1, scn.dt_s, mean_hz)  # what plug-ins see
     terms = {"error": [("e", 1.0)], "control": [("u_c", 1.0)]}
     on_times, reports, keys = [], [], []
-    sig = speed_signature(speed)
+    sig = stats.signature() if stats else speed_signature(speed)
     for i, table in enumerate(scn.plugins):
         fld = f"plugin[{i}]"
         ptype = validate.choice(table.get("type"), f"{fld}.type", sorted(PLUGINS), ScenarioError)
@@ -249,7 +243,7 @@ def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
     if c1_at is None:
         b.lti("C1", c1, u="e_c", y=c1_out)
     else:
-        sgrid = _speed_grid(speed)
+        sgrid = _speed_grid(stats or speed)
         b.scheduled_lti("C1", [c1_at(sp) for sp in sgrid], sgrid, u="e_c", y=c1_out)
     if c1_out == "u_c":
         b.sum(u_out, terms["control"])
@@ -259,6 +253,7 @@ def build_loop(scn: Scenario, *, stability_report: bool = True) -> Loop:
     loop = Loop(b.build(), plant, design, c1, exo, speed, theta, on_times, reports,
                 speed_m, theta_m, model)
     loop.stability, loop.limits = stability, used
+    loop.inputs, loop.speed_stats = src, stats
     return loop
 
 
@@ -280,7 +275,8 @@ def _with_user_systems(runs: list[Scenario], plant, controller, method: str) -> 
 
 
 def _certify_loop(loop: Loop, raise_on_failure: bool = True) -> Certificate:
-    lo, hi = float(np.min(loop.speed_hz)), float(np.max(loop.speed_hz))
+    sp = loop.speed_hz if loop.speed_hz is not None else loop.speed_stats.points()
+    lo, hi = float(np.min(sp)), float(np.max(sp))
     speeds = np.linspace(lo, hi, 5) if hi > lo else [lo]
     if any(sp.kind in ("angle_lti", "angle_rc") for sp in loop.program.specs):
         # the certificate of an angle-triggered loop runs one event period at each speed
@@ -301,7 +297,8 @@ def _certify_loop(loop: Loop, raise_on_failure: bool = True) -> Certificate:
 def run(scenario: Scenario | str, *, plant=None, controller=None,
         controller_method: str = "tustin",
         progress: Callable[[int, int], None] | None = None,
-        certify_first: bool = True) -> Results:
+        certify_first: bool = True, stream: bool | None = None,
+        chunk_steps: int | None = None) -> Results:
     """Run a scenario (and its ``[[variant]]`` runs side by side).
 
     Parameters
@@ -329,6 +326,12 @@ def run(scenario: Scenario | str, *, plant=None, controller=None,
         Certify every loop as implemented (spectral radius at frozen speeds over the
         profile's range, plug-ins off and on) before simulating any; an unstable design
         raises :class:`amblab.errors.UnstableDesignError` and nothing is simulated.
+    stream : bool, optional
+        Record to a temporary HDF5 file as the run goes, the Results reading it by window
+        (:attr:`Results.lazy`; :mod:`amblab.run_record`). Default None: when a run has more
+        than :data:`amblab.run_record.STREAM_ABOVE_TICKS` ticks. False: in memory.
+    chunk_steps : int, optional
+        Ticks per chunk of the run (inputs made and outputs recorded per chunk).
 
     Returns
     -------
@@ -371,7 +374,7 @@ def run(scenario: Scenario | str, *, plant=None, controller=None,
     built = []
     for r in runs:
         try:
-            loop = build_loop(r)
+            loop = build_loop(r, stream=use_stream(r, stream))
             _check_signals(r, loop)
             cert = _certify_loop(loop) if certify_first else None
         except Exception as exc:
@@ -392,7 +395,7 @@ def run(scenario: Scenario | str, *, plant=None, controller=None,
 
             def cb(d, _t, off=done):
                 progress(off + d, total)
-        results.append(_run_one(r, loop, cert, cb))
+        results.append(_run_one(r, loop, cert, cb, stream, chunk_steps))
         done += r.n_steps
     base = results[0]
     if len(results) > 1:
@@ -431,7 +434,8 @@ def _check_signals(scn: Scenario, loop: Loop) -> None:
 
 
 def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
-             progress: Callable[[int, int], None] | None) -> Results:
+             progress: Callable[[int, int], None] | None, stream: bool | None = None,
+             chunk_steps: int | None = None) -> Results:
     meta: dict = {"name": scn.name, "run": scn.label, "description": scn.description,
                   "amblab": __version__, "dt_s": scn.dt_s, "duration_s": scn.duration_s,
                   "n_steps": scn.n_steps, "plant": loop.plant.name,
@@ -459,29 +463,61 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     report = getattr(loop.stabilizer, "report", None)
     if callable(report):  # at the run's speeds when the report takes them
         takes = "speeds_hz" in inspect.signature(report).parameters
-        meta["stabilizer_report"] = (report(speeds_hz=report_speeds(loop.speed_hz)) if takes
+        meta["stabilizer_report"] = (report(speeds_hz=report_speeds(
+            loop.speed_hz if loop.speed_hz is not None else loop.speed_stats.points())) if takes
                                      else report())
     if loop.plugin_reports:
         meta["plugin_reports"] = loop.plugin_reports
     record = _record_names(scn, loop)
     meta["limits"] = loop.limits
+    chans, units = _channels(record, loop)
+    if not scn.recording.trivial:
+        meta["record_every"] = scn.recording.every
+        meta["record_dt_s"] = scn.recording.every * scn.dt_s
+        meta["record_antialias"] = scn.recording.antialias
+        if scn.recording.windows:
+            meta["record_window"] = [list(w) for w in scn.recording.windows]
     t0 = time.perf_counter()
-    stopped = None
-    try:
-        out = simulate(loop.program, scn.n_steps, exo=loop.exo, speed_hz=loop.speed_hz,
-                       theta_rad=loop.theta_rad, speed_meas_hz=loop.speed_meas_hz,
-                       theta_meas_rad=loop.theta_meas_rad, record=record, progress=progress)
-    except SimulationError as exc:  # a stop: the results up to it, marked (amblab.stopped)
-        if getattr(exc, "partial", None) is None:
-            raise
-        stopped, out = exc, exc.partial
+    rec = record_run(scn, loop, record, chans, units, progress, stream=stream,
+                     chunk_steps=chunk_steps)
     wall = time.perf_counter() - t0
     meta["wall_s"] = wall
     meta["wall_ms_per_simulated_s"] = 1e3 * wall / scn.duration_s
+    if rec.store is not None:
+        meta["recorded_to_file"] = True
+    ser = rec.series
+    windows = [Window(w.name, w.start_s, w.end_s) for w in scn.windows]
+    if rec.end.stopped:  # the results up to the stop, marked (amblab.stopped); raises
+        stopped_results(rec.end.error, scn, loop, ser, meta, chans, units, windows,
+                        n_ticks=rec.end.n_done, store=rec.store, finish=rec.finish)
+    signals = [s for s in scn.signals if s in record]
+    res = Results(time_s=ser["time_s"], signals={k: ser[k] for k in record}, channels=chans,
+                  units=units, speed_hz=ser["speed_hz"], theta_rad=ser["theta_rad"],
+                  scenario_toml=scn.text, meta=meta, windows=windows, orders=scn.orders,
+                  summary_signals=signals, tables={})
+    if rec.store is not None:
+        res._store = rec.store
+    conv = _convergence(ser, loop, scn, chans)
+    if conv:
+        res.tables["convergence_s"] = conv
+    conv = harmonic_convergence_table(ser["time_s"], {s: ser[s] for s in signals},
+                                      chans, ser["theta_rad"], ser["speed_hz"],
+                                      loop.plugin_on_s, scn.plugins, scn.orders)
+    if conv:
+        res.tables["harmonic_convergence_s"] = conv
+    # the loop's frequency responses, computed when a figure or a file first asks for them
+    res._loop_source = loop_responses_source(loop, scn.orders)
+    res.tables.update(compute_tables(res, scn.tables, loop))
+    rec.finish(res)
+    return res
+
+
+def _channels(record: list[str], loop: Loop) -> tuple[dict, dict]:
+    """Channel names and units of the recorded signals."""
     p = loop.plant
     chans, units = {}, {}
     for name in record:
-        w = out[name].shape[1]
+        w = loop.program.width(name)
         if name in ("u", "u_c", "u_amp"):
             chans[name], units[name] = list(p.inputs), list(p.input_units)
         elif name == "d_in":
@@ -494,27 +530,7 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
             chans[name], units[name] = list(p.outputs), list(p.output_units)
         else:
             chans[name], units[name] = [f"{name}{i}" for i in range(w)], ["-"] * w
-    windows = [Window(w.name, w.start_s, w.end_s) for w in scn.windows]
-    if stopped is not None:
-        stopped_results(stopped, scn, loop, out, meta, chans, units, windows)  # raises
-    tables = {}
-    conv = _convergence(out, loop, scn, chans)
-    if conv:
-        tables["convergence_s"] = conv
-    conv = harmonic_convergence_table(out["t_s"], {s: out[s] for s in scn.signals if s in out},
-                                      chans, loop.theta_rad, loop.speed_hz, loop.plugin_on_s,
-                                      scn.plugins, scn.orders)
-    if conv:
-        tables["harmonic_convergence_s"] = conv
-    signals = [s for s in scn.signals if s in out]
-    res = Results(time_s=out["t_s"], signals={k: out[k] for k in record}, channels=chans,
-                  units=units, speed_hz=loop.speed_hz, theta_rad=loop.theta_rad,
-                  scenario_toml=scn.text, meta=meta, windows=windows, orders=scn.orders,
-                  summary_signals=signals, tables=tables)
-    # the loop's frequency responses, computed when a figure or a file first asks for them
-    res._loop_source = loop_responses_source(loop, scn.orders)
-    res.tables.update(compute_tables(res, scn.tables, loop))
-    return res
+    return chans, units
 
 
 def _convergence(out: dict, loop: Loop, scn: Scenario, chans: dict) -> dict:
@@ -527,8 +543,9 @@ def _convergence(out: dict, loop: Loop, scn: Scenario, chans: dict) -> dict:
     """
     table = {}
     for j, t_on in enumerate(loop.plugin_on_s):
-        k_on = int(round(t_on / scn.dt_s))
-        sp = abs(float(loop.speed_hz[min(k_on, len(loop.speed_hz) - 1)]))
+        k_on = min(int(round(t_on / scn.dt_s)), scn.n_steps - 1)
+        sp = abs(float(loop.speed_hz[k_on] if loop.speed_hz is not None
+                       else loop.inputs.speed_angle(k_on, k_on + 1)[0][0]))
         window = 1.0 / sp if sp > 0 else 0.01
         if k_on * scn.dt_s < window or (scn.duration_s - t_on) < 3 * window:
             continue
@@ -536,7 +553,8 @@ def _convergence(out: dict, loop: Loop, scn: Scenario, chans: dict) -> dict:
         for name in scn.signals:
             if name not in out:
                 continue
-            c = np.atleast_1d(convergence_time(out["t_s"], out[name], t_on, window_s=window))
+            c = np.atleast_1d(convergence_time(np.asarray(out["time_s"]), np.asarray(out[name]),
+                                               t_on, window_s=window))
             entry[name] = {ch: (float(v) if np.isfinite(v) else None)
                            for ch, v in zip(chans[name], c, strict=True)}
         table[f"plugin{j}"] = entry

@@ -39,7 +39,8 @@ def _cut(windows: list[Window], t_end: float, dt: float) -> list[Window]:
 
 
 def stopped_results(exc: BaseException, scn, loop, out: dict, meta: dict, chans: dict,
-                    units: dict, windows: list[Window]) -> Results:
+                    units: dict, windows: list[Window], *, n_ticks: int | None = None,
+                    store=None, finish=None) -> Results:
     """Raise ``exc`` again with ``exc.results``: the run's :class:`Results` up to the stop.
 
     Parameters
@@ -49,23 +50,39 @@ def stopped_results(exc: BaseException, scn, loop, out: dict, meta: dict, chans:
     scn, loop
         The run's scenario and loop.
     out : dict
-        ``exc.partial``: recorded signals of the ticks before the stop, and ``"t_s"``.
+        ``exc.partial``: recorded signals of the ticks before the stop, and ``"t_s"``; or the
+        series a run recorded (:class:`amblab.run_record.RunRecord`: ``"time_s"``,
+        ``"speed_hz"``, ``"theta_rad"`` and the signals, arrays or lazy series).
     meta, chans, units : dict
         The run's ``meta`` (``"stopped"`` is added), channels and units by signal.
     windows : list of Window
         The scenario's analysis windows (cut at the stop).
+    n_ticks : int, optional
+        Ticks simulated before the stop (default: the recorded samples; they differ with
+        ``record_every`` / ``record_window``).
+    store, finish : optional
+        A run recorded to a file: its :class:`~amblab.results_lazy.H5Store` (the Results
+        reads it) and ``finish(results)``, which completes the file (meta, analysis).
     """
-    n = len(out["t_s"])
+    t_s = out["t_s"] if "t_s" in out else out["time_s"]
+    n = len(t_s)
     if n < 2:  # stopped at its first or second tick: nothing to write (exc.results None)
         exc.add_note(f"the run stopped after {n} whole tick(s): no results were written")
         raise exc
+    ticks = n if n_ticks is None else int(n_ticks)
     meta["stopped"] = {**stop_record(exc), "run": scn.label}
-    meta["n_steps_run"] = n
-    t_end = n * scn.dt_s
-    res = Results(time_s=out["t_s"], signals={k: out[k] for k in chans},
-                  channels=chans, units=units, speed_hz=np.asarray(loop.speed_hz[:n]),
-                  theta_rad=np.asarray(loop.theta_rad[:n]), scenario_toml=scn.text,
-                  meta=meta, windows=_cut(windows, t_end, scn.dt_s), orders=scn.orders,
-                  summary_signals=[s for s in scn.signals if s in out], tables={})
+    meta["n_steps_run"] = ticks
+    t_end = ticks * scn.dt_s
+    speed = out["speed_hz"] if "speed_hz" in out else np.asarray(loop.speed_hz[:n])
+    theta = out["theta_rad"] if "theta_rad" in out else np.asarray(loop.theta_rad[:n])
+    res = Results(time_s=t_s, signals={k: out[k] for k in chans},
+                  channels=chans, units=units, speed_hz=speed, theta_rad=theta,
+                  scenario_toml=scn.text, meta=meta, windows=_cut(windows, t_end, scn.dt_s),
+                  orders=scn.orders, summary_signals=[s for s in scn.signals if s in out],
+                  tables={})
+    if store is not None:  # recorded to a file: the Results reads it; the file completed
+        res._store = store
+    if finish is not None:
+        finish(res)
     exc.results = res
     raise exc
