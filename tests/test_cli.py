@@ -164,6 +164,29 @@ def test_run_interrupted_exits_130_and_leaves_nothing(capsys, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["short.toml"]
 
 
+def test_an_interrupt_swallowed_in_a_weakref_callback_is_raised_again():
+    """Python ignores an exception raised in a weakref callback or ``__del__`` (h5py's, a lazy
+    result's file removal): a Ctrl-C landing there is kept and raised between chunks."""
+    import time
+    import weakref
+
+    from amblab.cli._common import raise_pending, sigterm_as_interrupt
+
+    class Obj:
+        pass
+
+    def callback():
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)  # the handler runs here, inside the callback: its exception is lost
+
+    with sigterm_as_interrupt():
+        obj = Obj()
+        weakref.finalize(obj, callback)
+        del obj
+        with pytest.raises(KeyboardInterrupt):
+            raise_pending()
+
+
 def test_run_unstable_design_is_one_line_and_writes_nothing(capsys, tmp_path):
     """A PD too weak to hold the open-loop unstable MBC500 is refused before simulation."""
     path = tmp_path / "weak.toml"

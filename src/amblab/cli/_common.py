@@ -11,7 +11,8 @@ from contextlib import contextmanager
 from pathlib import Path
 
 __all__ = ["EXIT_OK", "EXIT_OS_ERROR", "EXIT_INPUT_ERROR", "EXIT_STOPPED", "EXIT_INTERRUPTED",
-           "EXIT_TERMINATED", "Terminated", "sigterm_as_interrupt", "error", "silence_stdout",
+           "EXIT_TERMINATED", "Terminated", "sigterm_as_interrupt", "raise_pending", "error",
+           "silence_stdout",
            "examples_dir"]
 
 EXIT_OK = 0
@@ -28,21 +29,44 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM arrived: handled like Ctrl-C (temporary files removed, nothing half-written)."""
 
 
+#: the interrupt a signal raised within :func:`sigterm_as_interrupt`, kept until re-raised:
+#: Python ignores an exception raised inside a ``__del__`` or a weakref callback (h5py's
+#: objects, a lazy result's file removal), so a Ctrl-C landing there would be lost
+_PENDING: list[type[KeyboardInterrupt]] = []
+
+
 @contextmanager
 def sigterm_as_interrupt() -> Iterator[None]:
-    """Within the block, SIGTERM raises :class:`Terminated` (main thread only)."""
+    """Within the block, SIGTERM raises :class:`Terminated` and SIGINT ``KeyboardInterrupt``
+    (main thread only); either is also kept for :func:`raise_pending`."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
-    def handler(signum: int, frame: object) -> None:
+    def on_term(signum: int, frame: object) -> None:
+        _PENDING.append(Terminated)
         raise Terminated()
 
-    previous = signal.signal(signal.SIGTERM, handler)
+    def on_int(signum: int, frame: object) -> None:
+        _PENDING.append(KeyboardInterrupt)
+        raise KeyboardInterrupt()
+
+    _PENDING.clear()
+    previous = signal.signal(signal.SIGTERM, on_term)
+    previous_int = signal.signal(signal.SIGINT, on_int)
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGINT, previous_int)
+        _PENDING.clear()
+
+
+def raise_pending() -> None:
+    """Raise again an interrupt that arrived in the block of :func:`sigterm_as_interrupt` and
+    was swallowed where Python ignores exceptions (called between chunks of a run)."""
+    if _PENDING:
+        raise _PENDING[0]()
 
 
 def error(message: str, prefix: str = "amblab: error: ") -> None:

@@ -15,6 +15,7 @@ from ._common import (
     EXIT_STOPPED,
     error,
     examples_dir,
+    raise_pending,
     sigterm_as_interrupt,
 )
 from .tables import format_report
@@ -39,6 +40,20 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--quiet", action="store_true", help="no progress bar and no table")
     run.add_argument("--no-plots", action="store_true", help="do not write the PNG figures")
     run.set_defaults(func=_cmd_run, run_parser=run)
+
+
+class _checked:
+    """The run's progress callback, raising first an interrupt the run swallowed."""
+
+    def __init__(self, progress) -> None:
+        self.progress = progress
+        if hasattr(progress, "phase"):
+            self.phase = progress.phase
+
+    def __call__(self, done: float, total: float | None = None) -> None:
+        raise_pending()
+        if self.progress is not None:
+            self.progress(done, total)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -88,7 +103,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         try:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", StabilityWarning)
-                results = run(scenario, progress=progress)
+                results = run(scenario, progress=_checked(progress))
+            raise_pending()
         except SimulationError as exc:  # a stopped run: its results up to the stop, marked
             if getattr(exc, "stop", None) is None:
                 raise
