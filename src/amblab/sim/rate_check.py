@@ -48,7 +48,7 @@ from .simulate import SimState, run_ticks
 __all__ = ["allowed_rate_hz_s", "fast_stretches", "stretch_growth", "check_speed_rate",
            "segment_spans",
            "FRACTION", "F_REF_HZ", "N_PROBES", "RENORM_TICKS", "REFUSE_GROWTH", "EXCESS",
-           "MAX_TICKS"]
+           "MAX_TICKS", "BLOCK_TICKS"]
 
 FRACTION = 0.1
 F_REF_HZ = 1.0
@@ -58,6 +58,8 @@ REFUSE_GROWTH = 1e6
 EXCESS = 10.0
 #: stretches are checked over at most this many ticks in all (beyond: a note, not checked)
 MAX_TICKS = 2_000_000
+#: the profile is screened by blocks of this many ticks (no whole-run array)
+BLOCK_TICKS = 1 << 20
 
 
 def allowed_rate_hz_s(cert: Certificate, speed_hz: np.ndarray, dt: float) -> np.ndarray:
@@ -94,8 +96,9 @@ def fast_stretches(speed_hz: np.ndarray, allowed: np.ndarray, dt: float,
 
 
 def stretch_growth(prog: Program, k0: int, k1: int, speed, theta, speed_m, theta_m,
-                   seed: int = 0) -> float:
-    """Growth of the time-varying loop over ticks ``[k0, k1)`` (see the module), zero inputs."""
+                   seed: int = 0, t0_s: float = 0.0) -> float:
+    """Growth of the time-varying loop over ticks ``[k0, k1)`` of the arrays (tick ``k`` at
+    ``t0_s + k dt``; see the module), zero inputs."""
     prog = linearized(prog)
     x0 = prog.arrays["state0"]
     skip = set(counter_states(prog).tolist())
@@ -114,8 +117,8 @@ def stretch_growth(prog: Program, k0: int, k1: int, speed, theta, speed_m, theta
         for a in range(k0, k1, RENORM_TICKS):
             b = min(a + RENORM_TICKS, k1)
             n = b - a
-            run_ticks(prog, 0, n, a * prog.dt, sim, np.zeros((n, len(exo_idx))), exo_idx,
-                      speed[a:b], theta[a:b], speed_m[a:b], theta_m[a:b],
+            run_ticks(prog, 0, n, t0_s + a * prog.dt, sim, np.zeros((n, len(exo_idx))),
+                      exo_idx, speed[a:b], theta[a:b], speed_m[a:b], theta_m[a:b],
                       np.zeros(0, np.int64), np.zeros((n, 0)), scratch, 0)
             nrm = float(np.linalg.norm(sim.state[lin]))
             if not np.isfinite(nrm) or nrm == 0.0:
@@ -146,7 +149,8 @@ def check_speed_rate(loop, cert: Certificate,
     Parameters
     ----------
     loop : amblab.runner.Loop
-        The built loop (its program, true and measured speed and angle at the ticks).
+        The built loop (its program, true and measured speed and angle at the ticks, or for
+        a streamed run ``loop.inputs.speed_angle`` by blocks).
     cert : Certificate
         Its frozen-speed certificate; notes are appended to ``cert.notes``.
     segments : sequence of (start_s, end_s), optional
@@ -164,54 +168,81 @@ def check_speed_rate(loop, cert: Certificate,
     """
     prog = loop.program
     dt = prog.dt
-    speed = np.asarray(loop.speed_hz, float)
-    if len(speed) < 2 or np.ptp(speed) == 0.0:
+    if loop.speed_hz is not None:  # a run held in memory: its arrays
+        n = len(loop.speed_hz)
+        sp_all = np.asarray(loop.speed_hz, float)
+        th_all = np.asarray(loop.theta_rad, float)
+        sm_all = sp_all if loop.speed_meas_hz is None else np.asarray(loop.speed_meas_hz, float)
+        tm_all = th_all if loop.theta_meas_rad is None else np.asarray(loop.theta_meas_rad,
+                                                                        float)
+
+        def speed_angle(a: int, b: int):
+            return sp_all[a:b], th_all[a:b], sm_all[a:b], tm_all[a:b]
+    else:  # a streamed run: the profile by blocks (the measured speed taken as the true one)
+        n = loop.inputs.n
+
+        def speed_angle(a: int, b: int):
+            s_, t_ = loop.inputs.speed_angle(a, b)
+            return s_, t_, s_, t_
+    if n < 2:
         return []
-    theta = np.asarray(loop.theta_rad, float)
-    speed_m = speed if loop.speed_meas_hz is None else np.asarray(loop.speed_meas_hz, float)
-    theta_m = theta if loop.theta_meas_rad is None else np.asarray(loop.theta_meas_rad, float)
-    allowed = allowed_rate_hz_s(cert, speed, dt)
     r_max = float(np.max(np.maximum(cert.spectral_radius, cert.spectral_radius_off)))
     gap = int(min(max(4.0 * -1.0 / np.log(min(r_max, 1 - 1e-16)), 1.0), 1e5))
+    stretches: list[tuple[int, int]] = []
+    for a in range(0, n - 1, BLOCK_TICKS):  # by blocks: no whole-run array is made
+        b = min(n, a + BLOCK_TICKS + 1)
+        s_blk = speed_angle(a, b)[0]
+        if np.ptp(s_blk) == 0.0:
+            continue
+        for k0, k1 in fast_stretches(s_blk, allowed_rate_hz_s(cert, s_blk, dt), dt, gap):
+            k0, k1 = k0 + a, min(k1 + a, n)
+            if stretches and k0 - stretches[-1][1] <= gap:
+                stretches[-1] = (stretches[-1][0], max(stretches[-1][1], k1))
+            else:
+                stretches.append((k0, k1))
     out: list[str] = []
     budget = MAX_TICKS
-    for k0, k1 in fast_stretches(speed, allowed, dt, gap):
-        k1 = min(k1, len(speed))
-        rate = np.abs(np.diff(speed[k0:k1])) / dt
-        j = int(np.argmax(rate / allowed[k0:k1 - 1]))
+    for k0, k1 in stretches:
+        if k1 - k0 > budget:
+            cert.notes.append(f"speed profile at t = {k0 * dt:.6g}..{k1 * dt:.6g} s: faster "
+                              f"than the frozen-speed criterion; the time-varying loop was not "
+                              f"checked over it ({k1 - k0} ticks, beyond the check's budget)")
+            continue
+        budget -= k1 - k0
+        speed, theta, speed_m, theta_m = speed_angle(k0, k1)
+        allowed = allowed_rate_hz_s(cert, speed, dt)
+        rate = np.abs(np.diff(speed)) / dt
+        j = int(np.argmax(rate / allowed[:-1]))
         where = (f"speed profile at t = {k0 * dt:.6g}..{k1 * dt:.6g} s "
-                 f"({speed[k0:k1].min():g}..{speed[k0:k1].max():g} Hz)")
+                 f"({speed.min():g}..{speed.max():g} Hz)")
         if segments:
             t_mid = (k0 + j) * dt
             seg = [i for i, (a, b) in enumerate(segments) if a <= t_mid < b + 1e-12]
             if seg:
                 where += f", speed.segment[{seg[0]}]"
-        what = (f"{where}: rate {rate[j]:.4g} Hz/s at {speed[k0 + j]:.4g} Hz, the frozen-speed "
-                f"certificate covers {allowed[k0 + j]:.4g} Hz/s there (10 % of the speed "
+        what = (f"{where}: rate {rate[j]:.4g} Hz/s at {speed[j]:.4g} Hz, the frozen-speed "
+                f"certificate covers {allowed[j]:.4g} Hz/s there (10 % of the speed "
                 f"within the loop's settling time)")
-        if k1 - k0 > budget:
-            cert.notes.append(f"{what}; the time-varying loop was not checked over it "
-                              f"({k1 - k0} ticks, beyond the check's budget)")
-            continue
-        budget -= k1 - k0
-        g = stretch_growth(prog, k0, k1, speed, theta, speed_m, theta_m)
+        t0 = k0 * dt
+        m = k1 - k0
+        g = stretch_growth(prog, 0, m, speed, theta, speed_m, theta_m, t0_s=t0)
         g0 = 1.0  # the frozen loop's growth only matters when the varying one grows
         if g >= EXCESS:
-            ks = np.arange(len(speed)) - k0
-            g0 = stretch_growth(prog, k0, k1, np.full(len(speed), speed[k0]),
-                                theta[k0] + 2 * np.pi * speed[k0] * dt * ks,
-                                np.full(len(speed), speed_m[k0]),
-                                theta_m[k0] + 2 * np.pi * speed_m[k0] * dt * ks)
+            ks = np.arange(m)
+            g0 = stretch_growth(prog, 0, m, np.full(m, speed[0]),
+                                theta[0] + 2 * np.pi * speed[0] * dt * ks,
+                                np.full(m, speed_m[0]),
+                                theta_m[0] + 2 * np.pi * speed_m[0] * dt * ks, t0_s=t0)
         ref = EXCESS * max(1.0, g0)
         if g >= REFUSE_GROWTH and g >= ref:
             raise UnstableDesignError(
                 f"{what}; the loop as implemented, run over that stretch with the profile's "
                 f"speeds and zero inputs, grows a state by {g:.3g} (>= {REFUSE_GROWTH:g}; "
-                f"frozen at {speed[k0]:g} Hz: {g0:.3g}): "
+                f"frozen at {speed[0]:g} Hz: {g0:.3g}): "
                 f"the speed changes too fast for the design; the design is not simulated")
         if g >= ref:
             msg = (f"{what}; over it the time-varying loop grows a state by {g:.3g} with zero "
-                   f"inputs, the loop frozen at {speed[k0]:g} Hz by {g0:.3g}: the frozen-speed "
+                   f"inputs, the loop frozen at {speed[0]:g} Hz by {g0:.3g}: the frozen-speed "
                    f"certificate does not cover this profile")
             warnings.warn(msg, SpeedRateWarning, stacklevel=2)
             loop.warnings.append(msg)
