@@ -168,7 +168,7 @@ def check_speed_rate(loop, cert: Certificate,
     """
     prog = loop.program
     dt = prog.dt
-    if loop.speed_hz is not None:  # a run held in memory: its arrays
+    if loop.speed_hz is not None and loop.theta_rad is not None:  # a run held in memory
         n = len(loop.speed_hz)
         sp_all = np.asarray(loop.speed_hz, float)
         th_all = np.asarray(loop.theta_rad, float)
@@ -216,8 +216,8 @@ def check_speed_rate(loop, cert: Certificate,
         where = (f"speed profile at t = {k0 * dt:.6g}..{k1 * dt:.6g} s "
                  f"({speed.min():g}..{speed.max():g} Hz)")
         if segments:
-            t_mid = (k0 + j) * dt
-            seg = [i for i, (a, b) in enumerate(segments) if a <= t_mid < b + 1e-12]
+            t_mid = (k0 + j + 0.5) * dt  # the rate between ticks j and j + 1
+            seg = [i for i, (a, b) in enumerate(segments) if a <= t_mid < b]
             if seg:
                 where += f", speed.segment[{seg[0]}]"
         what = (f"{where}: rate {rate[j]:.4g} Hz/s at {speed[j]:.4g} Hz, the frozen-speed "
