@@ -59,7 +59,9 @@ from .run_inputs import RunInputs, SpeedStats
 from .run_record import record_run, use_stream
 from .scenario import Scenario, load_scenario, scenario_from_dict
 from .sim import LoopBuilder, Program
-from .sim.certify import MAX_PERIOD_TICKS, Certificate, certify
+from .sim.certify import MAX_PERIOD_TICKS, Certificate
+from .sim.certify_grid import certify_range
+from .sim.rate_check import check_speed_rate, segment_spans
 from .stabilizers.cross_feedback import report_speeds
 from .stabilizers.from_table import STABILIZERS
 from .stopped import stopped_results
@@ -119,6 +121,7 @@ class Loop:
     design_plant: Plant | None = None
     stability: StabilityReport | None = None
     warnings: list[str] = field(default_factory=list)
+    speed_segments: list[tuple[float, float]] | None = None  # a piecewise profile's spans
     limits: dict = field(default_factory=dict)  # the physical limits in the loop (limits.py)
     inputs: RunInputs | None = None
     speed_stats: SpeedStats | None = None
@@ -254,6 +257,7 @@ def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = F
                 speed_m, theta_m, model)
     loop.stability, loop.limits = stability, used
     loop.inputs, loop.speed_stats = src, stats
+    loop.speed_segments = segment_spans(scn.speed)
     return loop
 
 
@@ -277,21 +281,26 @@ def _with_user_systems(runs: list[Scenario], plant, controller, method: str) -> 
 def _certify_loop(loop: Loop, raise_on_failure: bool = True) -> Certificate:
     sp = loop.speed_hz if loop.speed_hz is not None else loop.speed_stats.points()
     lo, hi = float(np.min(sp)), float(np.max(sp))
-    speeds = np.linspace(lo, hi, 5) if hi > lo else [lo]
+    f_min = 0.0
     if any(sp.kind in ("angle_lti", "angle_rc") for sp in loop.program.specs):
         # the certificate of an angle-triggered loop runs one event period at each speed
         f_min = 1.0 / (MAX_PERIOD_TICKS * loop.program.dt)
+        speeds = np.linspace(lo, hi, 5) if hi > lo else [lo]
         tiny = [float(s) for s in speeds if 0.0 < abs(s) < f_min]
         if tiny:
             raise ScenarioError("speed", tiny[0],
                                 f"0 Hz or a speed of at least {f_min:.3g} Hz for a loop with "
                                 f"angle-triggered blocks (certified over one revolution, at "
                                 f"most {MAX_PERIOD_TICKS} ticks)")
-    if loop.plant.speed_dependent:
-        grid = next(sp for sp in loop.program.specs if sp.name == "P").data["grid"]
-        speeds = np.asarray(grid)
+    grid = next((sp.data["grid"] for sp in loop.program.specs if sp.name == "P"), None) \
+        if loop.plant.speed_dependent else None
     t_on = max(loop.plugin_on_s, default=0.0)
-    return certify(loop.program, speeds, t_on_s=t_on, raise_on_failure=raise_on_failure)
+    cert = certify_range(loop.program, lo, hi, t_on_s=t_on, raise_on_failure=raise_on_failure,
+                         include=list(grid) if grid is not None else (), floor_hz=f_min,
+                         channels={"e": list(loop.plant.outputs), "u": list(loop.plant.inputs)})
+    if cert.stable:  # before the run: the profile's rate of change against the loop
+        check_speed_rate(loop, cert, loop.speed_segments)
+    return cert
 
 
 def run(scenario: Scenario | str, *, plant=None, controller=None,
@@ -443,13 +452,8 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     if loop.design_plant is not None and loop.design_plant is not loop.plant:
         meta["design_plant"] = loop.design_plant.name
     if cert is not None:
-        meta["certificate"] = {
-            "speeds_hz": cert.speeds_hz.tolist(),
-            "spectral_radius": cert.spectral_radius.tolist(),
-            "spectral_radius_before_switch_on": cert.spectral_radius_off.tolist(),
-        }
-        if cert.notes:  # what the certificate assumes (nonlinear blocks by their stand-ins)
-            meta["certificate"]["assumes"] = list(cert.notes)
+        # speeds, radii, the limiting mode, notes; "assumes": nonlinear blocks' stand-ins
+        meta["certificate"] = cert.as_dict()
     if loop.stability is not None:
         meta["stability"] = loop.stability.as_dict()
     if loop.warnings:
