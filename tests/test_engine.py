@@ -269,7 +269,8 @@ def test_compiled_kernel_is_cached_across_processes():
             "simulate(b.build(), 10, exo={'r': np.ones(10)})\n"
             "print(sum(kernel.run_kernel.stats.cache_hits.values()),"
             " sum(kernel.run_kernel.stats.cache_misses.values()))\n")
-    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+    # the same loop in this process first: its compile writes (or finds) the cache on disk
+    exec(compile(code.rsplit("print(", 1)[0], "<cache-warm-up>", "exec"), {})
     res = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
                          text=True)
     hits, misses = map(int, res.stdout.split())
