@@ -208,6 +208,17 @@ def test_amplifier_limit_clips_the_command_the_plant_gets():
                                np.clip(dac, -np.array([0.2, 0.3, 0.2, 0.2]),
                                        [0.2, 0.3, 0.2, 0.2]), atol=1e-15)
     assert np.max(np.abs(r.signals["u_amp"][:, 1])) == 0.3 < np.max(np.abs(r.signals["u"][:, 1]))
+    # the time-trace figure of u_amp draws each channel's limit (+-, in the axis' scaled unit)
+    from matplotlib.figure import Figure
+
+    from amblab.plots.traces import _draw_time_traces
+
+    fig = Figure()
+    _draw_time_traces(fig, r, "u_amp")
+    for ax, lim in zip(fig.axes[:4], [0.2, 0.3, 0.2, 0.2], strict=True):
+        scale = 1e3 if "[mV]" in ax.get_ylabel() else 1.0
+        levels = sorted(ln.get_ydata()[0] for ln in ax.lines if ln.get_linestyle() == "--")
+        np.testing.assert_allclose(levels, [-lim * scale, lim * scale], rtol=1e-12)
 
 
 def test_unbalance_of_1e6_volts_stops_naming_the_channel():

@@ -39,9 +39,17 @@ def _draw_time_traces(fig: Figure, results: RunLike, signal: str) -> None:
         factor, shown_unit = si_scale(float(np.max(np.abs(x[:, j]))), unit)
         _draw_trace(ax, t, x[:, j] * factor, _TRACE_COLOR, 0.8)
         _shade_windows(ax, results, label=(j == 0))
+        limit = _amplifier_limit(results, signal, j, unit)
+        if limit is not None:
+            for sign in (1.0, -1.0):
+                ax.axhline(sign * limit * factor, color="tab:red", lw=0.9, ls="--",
+                           label=f"amplifier limit ±{limit:g} {unit}" if sign > 0 and j == 0
+                           else None)
         ax.set_ylabel(f"{ch} [{shown_unit}]" if shown_unit else ch)
         ax.grid(True, alpha=0.4)
-    _figure_legend(fig, axes[0], title="analysis windows")
+    limited = any(_amplifier_limit(results, signal, j, results.units[signal][j]) is not None
+                  for j in range(width))
+    _figure_legend(fig, axes[0], title="analysis windows" + (", limits" if limited else ""))
     ax = axes[-1]
     _draw_trace(ax, t, results.speed_hz, "k", 1.0)
     _shade_windows(ax, results, label=False)
@@ -50,6 +58,20 @@ def _draw_time_traces(fig: Figure, results: RunLike, signal: str) -> None:
     ax.grid(True, alpha=0.4)
     ax.set_xlim(float(t[0]), float(t[-1]))
     fig.suptitle(_title(results, f"signal '{signal}' over time"))
+
+
+def _amplifier_limit(results: RunLike, signal: str, j: int, unit: str) -> float | None:
+    """The ``[limits]`` amplifier limit of control channel ``j`` in its unit, for the command
+    ``u`` and the amplifier output ``u_amp`` (``None``: no limit declared)."""
+    if signal not in ("u", "u_amp"):
+        return None
+    lim = (getattr(results, "meta", None) or {}).get("limits") or {}
+    key = {"V": "amp_voltage_v", "A": "amp_current_a"}.get(unit)
+    vals = lim.get(key) if key else None
+    if not vals:
+        return None
+    vals = list(np.atleast_1d(vals))
+    return float(vals[j] if len(vals) > 1 else vals[0])
 
 
 _ZOOM_REVS = 5  # revolutions shown at the end of each window in the zoomed traces
