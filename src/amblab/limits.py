@@ -124,9 +124,7 @@ def limits_from_dict(table: object) -> Limits:
 
 
 def _per_channel(vals: list[float], n: int, fld: str, what: str) -> np.ndarray:
-    if len(vals) not in (1, n):
-        raise ScenarioError(fld, vals, f"one value or {n} (one per {what})")
-    return np.broadcast_to(np.asarray(vals, float), n).copy()
+    return validate.one_or_each(vals, n, fld, what, ScenarioError)
 
 
 def _by_unit(vals: list[float] | None, units: list[str], unit: str, fld: str,

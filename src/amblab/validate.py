@@ -32,7 +32,8 @@ from .errors import ConfigError
 
 __all__ = ["MISSING", "MAX_SPEED_HZ", "MAX_AMPLITUDE", "MAX_ORDER", "speed", "amplitude",
            "order", "real", "number", "table_number", "table_positive", "finite", "positive",
-           "nonnegative", "count", "choice", "mapping", "check_keys", "get", "channel_names"]
+           "nonnegative", "count", "choice", "mapping", "check_keys", "get", "channel_names",
+           "one_or_each"]
 
 
 class _Missing:
@@ -239,3 +240,16 @@ def channel_names(
     if len(set(names)) != len(names):
         raise error(field, value, "distinct channel names")
     return names
+
+
+def one_or_each(value: object, n: int, field: str, what: str,
+                error: type[ConfigError] = ConfigError) -> np.ndarray:
+    """One real number, or a list of one or ``n`` (one per ``what``), as ``n`` floats.
+
+    Bools and strings are refused; the values themselves are not range-checked here.
+    """
+    vals = list(value) if isinstance(value, list | tuple | np.ndarray) else [value]
+    if len(vals) not in (1, n) or not all(
+            isinstance(v, numbers.Real) and not isinstance(v, bool) for v in vals):
+        raise error(field, value, f"one number or {n} (one per {what})")
+    return np.broadcast_to(np.asarray(vals, float), (n,)).copy()

@@ -111,15 +111,6 @@ def _nodes(rotor, nodes, name: str) -> list[int]:
     return out
 
 
-def _per_bearing(value, nb: int, name: str, allowed: str) -> np.ndarray:
-    """One number, or one per bearing, as a float array of ``nb``."""
-    vals = value if isinstance(value, list | tuple | np.ndarray) else [value]
-    if not all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in vals) or \
-            len(vals) not in (1, nb):
-        raise ConfigError(name, value, allowed + f", one or {nb}")
-    return np.broadcast_to(np.asarray(vals, float), (nb,))
-
-
 def plant_from_ross(rotor, bearing_nodes: Sequence[int], sensor_nodes: Sequence[int] | None
                     = None, modes: int = 8, *, k_i: float | Sequence[float] = 1.0,
                     k_x: float | Sequence[float] = 0.0, clearance_m: float | None = None,
@@ -159,8 +150,8 @@ def plant_from_ross(rotor, bearing_nodes: Sequence[int], sensor_nodes: Sequence[
     if len(sensors) != len(bearings):
         raise ConfigError("sensor_nodes", list(sensors), f"{len(bearings)} nodes, one per bearing")
     nb = len(bearings)
-    ki = _per_bearing(k_i, nb, "k_i", "non-zero finite force-current factors [N/A]")
-    kx = _per_bearing(k_x, nb, "k_x", "finite force-displacement factors >= 0 [N/m]")
+    ki = validate.one_or_each(k_i, nb, "k_i", "bearing")
+    kx = validate.one_or_each(k_x, nb, "k_x", "bearing")
     if not (np.all(np.isfinite(ki)) and np.all(ki != 0)):
         raise ConfigError("k_i", k_i, "non-zero finite force-current factors [N/A]")
     if not (np.all(np.isfinite(kx)) and np.all(kx >= 0)):

@@ -34,6 +34,7 @@ def _draw_time_traces(fig: Figure, results: RunLike, signal: str) -> None:
     t = results.time_s
     width = x.shape[1]
     axes = fig.subplots(width + 1, 1, sharex=True, squeeze=False)[:, 0]
+    limited = False
     for j, ax in enumerate(axes[:-1]):
         ch, unit = results.channels[signal][j], results.units[signal][j]
         factor, shown_unit = si_scale(float(np.max(np.abs(x[:, j]))), unit)
@@ -45,10 +46,9 @@ def _draw_time_traces(fig: Figure, results: RunLike, signal: str) -> None:
                 ax.axhline(sign * limit * factor, color="tab:red", lw=0.9, ls="--",
                            label=f"amplifier limit ±{limit:g} {unit}" if sign > 0 and j == 0
                            else None)
+            limited = True
         ax.set_ylabel(f"{ch} [{shown_unit}]" if shown_unit else ch)
         ax.grid(True, alpha=0.4)
-    limited = any(_amplifier_limit(results, signal, j, results.units[signal][j]) is not None
-                  for j in range(width))
     _figure_legend(fig, axes[0], title="analysis windows" + (", limits" if limited else ""))
     ax = axes[-1]
     _draw_trace(ax, t, results.speed_hz, "k", 1.0)
