@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+import amblab.runner
+from _example_runs import SHARED_EXAMPLES
 from _shootout import short_text
 from amblab.cli import main
 
@@ -18,3 +20,39 @@ def shootout_out(tmp_path_factory):
     out = d / "out"
     assert main(["run", str(path), "--out", str(out), "--quiet", "--no-plots"]) == 0
     return out
+
+
+@pytest.fixture(scope="session")
+def example_run(tmp_path_factory):
+    """``example_run(name)``: ``amblab run --example NAME --out DIR --quiet --no-plots``, run
+    once for the session, as ``(DIR, results)`` (``SHARED_EXAMPLES``, tests/_example_runs.py).
+
+    ``results`` is the :class:`amblab.Results` the command wrote: the return value of the
+    real ``amblab.runner.run`` the command called, kept on its way (the run is not replaced,
+    only watched). It is the run ``amblab.run(example_text(NAME))`` makes: the CLI loads the
+    example with the examples folder as ``base_dir``, which only resolves relative CSV paths,
+    and these examples read no file. So the CLI example test checks DIR and the modules of
+    the papers check ``results`` without simulating the example a second time."""
+    done: dict[str, tuple] = {}
+
+    def get(name: str):
+        assert name in SHARED_EXAMPLES, name
+        if name not in done:
+            out = tmp_path_factory.mktemp("examples") / name
+            seen = []
+            real = amblab.runner.run
+
+            def watched(*args, **kwargs):
+                res = real(*args, **kwargs)
+                seen.append(res)
+                return res
+
+            with pytest.MonkeyPatch.context() as mp:
+                mp.setattr(amblab.runner, "run", watched)
+                assert main(["run", "--example", name, "--out", str(out), "--quiet",
+                             "--no-plots"]) == 0
+            assert len(seen) == 1, "amblab run no longer calls amblab.runner.run once"
+            done[name] = (out, seen[0])
+        return done[name]
+
+    return get

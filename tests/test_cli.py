@@ -18,6 +18,7 @@ import h5py
 import numpy as np
 import pytest
 
+from _example_runs import SHARED_EXAMPLES
 from _shootout import NAME as SHOOTOUT
 from _shootout import short_text as shootout_short_text
 from amblab import __version__
@@ -272,9 +273,12 @@ def test_format_duration():
 def test_every_builtin_example_runs(name, tmp_path, request):
     """`amblab run --example NAME` end to end; the summary holds every window and signal.
 
-    The methods-shootout runs shortened (tests/_shootout.py, once for the suite)."""
+    The methods-shootout runs shortened (tests/_shootout.py, once for the suite); the
+    examples other modules check too run once for the suite (``example_run``, conftest.py)."""
     if name == SHOOTOUT:
         out, text = request.getfixturevalue("shootout_out"), shootout_short_text()
+    elif name in SHARED_EXAMPLES:
+        out, text = request.getfixturevalue("example_run")(name)[0], example_text(name)
     else:
         out, text = tmp_path / name, example_text(name)
         assert main(["run", "--example", name, "--out", str(out), "--quiet",

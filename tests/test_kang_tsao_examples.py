@@ -21,8 +21,9 @@ def _noise_free(text: str) -> str:
 
 
 @pytest.fixture(scope="module")
-def constant():
-    return amblab.run(example_text("kang-tsao-2016-constant"))
+def constant(example_run):
+    """The shipped example's run (the one the CLI example test checks, made once)."""
+    return example_run("kang-tsao-2016-constant")[1]
 
 
 @pytest.fixture(scope="module")

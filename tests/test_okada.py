@@ -69,13 +69,14 @@ def _db(res, run, window, signal, ch, order):
 
 
 @pytest.fixture(scope="module")
-def turn_on():
-    return amblab.run(example_text("okada-turn-on"))
+def turn_on(example_run):
+    """The shipped example's run (the one the CLI example test checks, made once)."""
+    return example_run("okada-turn-on")[1]
 
 
 @pytest.fixture(scope="module")
-def speeds():
-    return amblab.run(example_text("okada-speeds"))
+def speeds(example_run):
+    return example_run("okada-speeds")[1]
 
 
 def test_turn_on_at_20hz_falls_40db_within_10_revolutions_without_more_control(turn_on):
@@ -123,8 +124,8 @@ def test_20hz_design_still_rejects_40db_at_15_and_25hz(speeds):
         assert drop < -40, f
 
 
-def test_ramp_angle_domain_rms_is_10x_below_the_fixed_delay_controller():
-    res = amblab.run(example_text("okada-ramp"))
+def test_ramp_angle_domain_rms_is_10x_below_the_fixed_delay_controller(example_run):
+    res = example_run("okada-ramp")[1]
     rms = res.tables["comparison"]["rms"]["ramp"]["y"]
     assert rms["time-domain RC"]["x"] > 10 * rms["angular RC"]["x"]
     assert rms["PD only"]["x"] > 10 * rms["angular RC"]["x"]

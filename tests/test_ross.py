@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import amblab
 from amblab.plants import Plant
 
 
@@ -60,8 +59,8 @@ def test_amb_forces_enter_at_the_bearing_nodes(rotor):
     assert g1[0, 0] > 1.2 * g0[0, 0]  # the magnets' negative stiffness softens the bearing
 
 
-def test_ross_amb_rotor_example_certifies_and_the_resonator_works():
-    res = amblab.run(amblab.scenario.example_text("ross-amb-rotor"))
+def test_ross_amb_rotor_example_certifies_and_the_resonator_works(example_run):
+    res = example_run("ross-amb-rotor")[1]     # the run the CLI example test checks
     cert = res.meta["certificate"]
     assert max(cert["spectral_radius"]) < 1.0
     # the plant's 9 tabulation speeds are among the certified ones (the adaptive grid adds)

@@ -26,8 +26,9 @@ def _single(text: str) -> str:
 
 
 @pytest.fixture(scope="module")
-def res():
-    return run(TEXT)
+def res(example_run):
+    """The shipped example's run (the one the CLI example test checks, made once)."""
+    return example_run("xu-2017")[1]
 
 
 def _supp(r):

@@ -1,0 +1,9 @@
+"""The shipped examples whose run several test modules check: the CLI example test
+(tests/test_cli.py) and the module of the example's paper. The suite runs each once, through
+``amblab run --example`` (the ``example_run`` fixture in conftest.py); the other examples are
+run by the CLI test alone."""
+
+from __future__ import annotations
+
+SHARED_EXAMPLES = ("xu-2017", "okada-turn-on", "okada-speeds", "okada-ramp",
+                   "kang-tsao-2016-constant", "ross-amb-rotor")
