@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import pytest
 
 import amblab
+from amblab.analysis.tables import compute_tables
+from amblab.compare import comparison_table
 from amblab.errors import UnstableDesignError
 from amblab.scenario import example_text
+from amblab.window import Window
 
 AXES = ["XT", "XR", "YT", "YR"]
 
@@ -57,8 +61,26 @@ def test_the_example_ramps_at_the_papers_rates():
 
 
 @pytest.fixture(scope="module")
-def varying():
-    return amblab.run(_segment_windows(example_text("kang-tsao-2016-varying")))
+def varying(example_run):
+    """The shipped example's run (the one the CLI example test checks, made once) read over
+    one analysis window per segment of its profile (:data:`WINDOWS`).
+
+    The scenario ``_segment_windows`` makes differs from the example in its windows only, so
+    its runs are the example's: the windows are set on them here and their tables computed
+    as ``amblab.run`` computes them (each run's ``bending_band_rms``, then the comparison
+    table against the reference run). Checked when this was written: equal, to the last
+    bit, to the tables of ``amblab.run(_segment_windows(example_text(...)))``."""
+    res = example_run("kang-tsao-2016-varying")[1]
+    windows = [Window(name, t0, t1) for name, t0, t1 in WINDOWS]
+    runs = {}
+    for label, r in {res.meta["run"]: res, **res.variants}.items():
+        runs[label] = dataclasses.replace(r, windows=windows, tables={}, variants={})
+        runs[label].tables = compute_tables(runs[label], ["bending_band_rms"])
+    base = runs.pop(res.meta["run"])
+    base.variants = runs
+    base.tables["comparison"] = comparison_table(
+        {res.meta["run"]: base, **runs}, reference=res.tables["comparison"]["reference"])
+    return base
 
 
 @pytest.fixture(scope="module")
