@@ -13,6 +13,7 @@ import os
 import signal
 import tomllib
 from importlib import resources
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -120,8 +121,14 @@ def _short_scenario(tmp_path, duration_s: float = 0.2, extra: str = "") -> str:
 
 
 def test_run_writes_results_and_prints_table(capsys, tmp_path):
+    # y alone summarized: ym and u would add their time, zoom and spectrum figures, drawn by
+    # the same per-signal code as y's (2 s of drawing for nothing more checked)
+    path = Path(_short_scenario(tmp_path))
+    text = path.read_text()
+    assert 'signals = ["y", "ym", "u"]' in text
+    path.write_text(text.replace('signals = ["y", "ym", "u"]', 'signals = ["y"]'))
     out = tmp_path / "demo"
-    assert main(["run", _short_scenario(tmp_path), "--out", str(out)]) == 0
+    assert main(["run", str(path), "--out", str(out)]) == 0
     captured = capsys.readouterr()
     assert {"results.h5", "summary.json", "speed.png", "time_y.png", "spectrum_y.png",
             "sensitivity.png", "bode_controller.png", "nyquist.png", "orbit_T.png",
