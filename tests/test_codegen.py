@@ -51,14 +51,15 @@ RUNS = [(name, None) for name in example_names()] + VARIANTS
 @pytest.fixture(scope="session")
 def example_controllers(tmp_path_factory):
     """Every shipped example's controller (and VARIANTS') written once; each trace covers
-    every switch-on."""
+    every switch-on. The loops are built without their stability report (frequency
+    responses of the loop that the controller's C does not depend on)."""
     out = {}
     root = tmp_path_factory.mktemp("controllers")
     for name, variant in RUNS:
         scn = load_scenario(example_text(name))
         if variant is not None:
             scn = next(v for v in scn.variants if v.label == variant)
-        loop = build_loop(scn)
+        loop = build_loop(scn, stability_report=False)
         folder = root / f"{name}-{len(out)}"
         out[(name, variant)] = (write_controller(loop, folder, _trace_ticks(scn)), loop, scn)
     return out
