@@ -13,7 +13,14 @@ Both trees first run the 2 s example twice (default, then ``AMBLAB_KERNEL=specia
 that no compilation is timed and every measured run uses the cached specialized kernel
 (``kernel="auto"`` takes it when it was generated for the structure).
 
-    python benchmarks/long_run.py [--durations 60 600 3600] [--baseline-src DIR] [--json]
+``--case plugin`` adds a plug-in switched on at 0.6 s (its convergence tables walk the whole
+record by blocks) and the post-run tables ``residual_harmonics`` and ``bending_band_rms``.
+``--compare-s D`` also runs the case over D s in memory and recorded to a file (one process)
+and counts the numbers of the two summaries that differ (timings aside), with the largest
+relative difference.
+
+    python benchmarks/long_run.py [--durations 60 600 3600] [--case plugin]
+                                  [--compare-s 600] [--baseline-src DIR] [--json]
 """
 
 from __future__ import annotations
@@ -29,14 +36,27 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 SRC = HERE.parent / "src"
 
-CHILD = r"""
+#: ``--case plugin``: a plug-in switched on at 0.6 s (the convergence tables walk the whole
+#: record) and the post-run tables that read the windows' signals
+PLUGIN = """
+[[plugin]]
+type = "lti"
+on_s = 0.6
+num = [0.02, -0.018]
+den = [1.0, -0.9]
+"""
+TABLES = 'tables = ["residual_harmonics", "bending_band_rms"]\n'
+
+CHILD = f"PLUGIN = {PLUGIN!r}\nTABLES = {TABLES!r}\n" + r"""
 import json, resource, sys, time
 from pathlib import Path
 import amblab
 from amblab.scenario import example_text
 from amblab.results_io import write_results
-dur, out = float(sys.argv[1]), Path(sys.argv[2])
+dur, out, case = float(sys.argv[1]), Path(sys.argv[2]), sys.argv[3]
 text = example_text("mbc500-lqgi").replace("duration_s = 2.0 ", f"duration_s = {dur} ", 1)
+if case == "plugin":  # + a plug-in (the convergence tables) and two post-run tables
+    text = text.replace("[analysis]\n", "[analysis]\n" + TABLES) + PLUGIN
 t0 = time.perf_counter()
 res = amblab.run(text)
 t1 = time.perf_counter()
@@ -49,12 +69,62 @@ print(json.dumps({"wall_s": t2 - t0, "run_s": t1 - t0, "files_s": t2 - t1,
                   "h5_mb": size / 2**20, "lazy": lazy}))
 """
 
+#: ``--compare-s D``: the case over D s in memory and recorded to a file, in one process;
+#: every number of the two summaries compared (timings aside)
+COMPARE = f"PLUGIN = {PLUGIN!r}\nTABLES = {TABLES!r}\n" + r"""
+import json, math, sys, time
+import amblab
+from amblab.scenario import example_text
+dur, case = float(sys.argv[1]), sys.argv[2]
+text = example_text("mbc500-lqgi").replace("duration_s = 2.0 ", f"duration_s = {dur} ", 1)
+if case == "plugin":
+    text = text.replace("[analysis]\n", "[analysis]\n" + TABLES) + PLUGIN
+SKIP = {"wall_s", "wall_ms_per_simulated_s", "recorded_to_file", "cpu_us_per_sample"}
+t0 = time.perf_counter()
+a = amblab.run(text, stream=False).summary()
+t1 = time.perf_counter()
+b = amblab.run(text, stream=True).summary()
+t2 = time.perf_counter()
+stats = {"numbers": 0, "different": 0, "max_rel": 0.0}
+def walk(x, y):
+    if isinstance(x, dict):
+        assert set(x) == set(y), set(x) ^ set(y)
+        for k in x:
+            if k not in SKIP:
+                walk(x[k], y[k])
+    elif isinstance(x, list):
+        assert len(x) == len(y)
+        for u, v in zip(x, y):
+            walk(u, v)
+    elif isinstance(x, float):
+        stats["numbers"] += 1
+        if x != y:
+            stats["different"] += 1
+            stats["max_rel"] = max(stats["max_rel"], abs(x - y) / max(abs(x), 1e-300))
+    else:
+        assert x == y, (x, y)
+walk(a, b)
+print(json.dumps({"duration_s": dur, "in_memory_s": t1 - t0, "streamed_s": t2 - t1, **stats}))
+"""
 
-def _child(src: Path, duration_s: float, workdir: Path, env_extra: dict | None = None) -> dict:
+
+def _compare(src: Path, duration_s: float, case: str) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(src), OMP_NUM_THREADS="1",
+               OPENBLAS_NUM_THREADS="1")
+    res = subprocess.run([sys.executable, "-c", COMPARE, str(duration_s), case], env=env,
+                         capture_output=True, text=True, check=False)
+    if res.returncode != 0:
+        return {"error": res.stderr.strip().splitlines()[-1] if res.stderr else "failed"}
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def _child(src: Path, duration_s: float, workdir: Path, env_extra: dict | None = None,
+           case: str = "default") -> dict:
     env = dict(os.environ, PYTHONPATH=str(src), OMP_NUM_THREADS="1",
                OPENBLAS_NUM_THREADS="1", **(env_extra or {}))
     out = Path(tempfile.mkdtemp(dir=workdir)) / "o"
-    res = subprocess.run([sys.executable, "-c", CHILD, str(duration_s), str(out)], env=env,
+    res = subprocess.run([sys.executable, "-c", CHILD, str(duration_s), str(out), case],
+                         env=env,
                          capture_output=True, text=True, check=False)
     subprocess.run(["rm", "-rf", str(out.parent)], check=False)
     if res.returncode != 0:
@@ -69,6 +139,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline-max-s", type=float, default=600.0)
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     ap.add_argument("--workdir", default=None, help="where the output directories go")
+    ap.add_argument("--case", choices=("default", "plugin"), default="default",
+                    help="the example as shipped, or with a plug-in and post-run tables")
+    ap.add_argument("--compare-s", type=float, default=None, metavar="D",
+                    help="also run D s in memory and to a file, and compare the summaries")
     args = ap.parse_args(argv)
     workdir = Path(args.workdir or tempfile.gettempdir())
     trees = {"this": SRC}
@@ -76,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
         trees["baseline"] = Path(args.baseline_src) / "src"
     for src in trees.values():  # warm-up: both kernels compiled and cached (not timed)
         for env in ({}, {"AMBLAB_KERNEL": "specialized"}):
-            r = _child(src, 2.0, workdir, env)
+            r = _child(src, 2.0, workdir, env, case=args.case)
             if "error" in r:
                 raise SystemExit(f"warm-up failed in {src}: {r['error']}")
     rows = []
@@ -84,12 +158,14 @@ def main(argv: list[str] | None = None) -> int:
         for name, src in trees.items():
             if name == "baseline" and dur > args.baseline_max_s:
                 continue
-            r = _child(src, dur, workdir)
+            r = _child(src, dur, workdir, case=args.case)
             rows.append({"tree": name, "duration_s": dur, **r})
             if not args.json:
                 print(f"  {name:8s} {dur:7.0f} s: {r}", file=sys.stderr)
-    result = {"benchmark": "long_run", "example": "mbc500-lqgi", "rows": rows,
+    result = {"benchmark": "long_run", "example": "mbc500-lqgi", "case": args.case, "rows": rows,
               "targets": {"wall_s_3600": 300.0, "peak_rss_mb_3600": 2048.0}}
+    if args.compare_s:
+        result["compare"] = _compare(SRC, args.compare_s, args.case)
     if args.json:
         print(json.dumps(result))
         return 0
@@ -102,6 +178,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{r['tree']:8s} {r['duration_s']:9.0f}s {r['wall_s']:8.1f}s {r['run_s']:8.1f}s "
               f"{r['files_s']:7.1f}s {r['peak_rss_mb']:8.0f}MB {r['h5_mb']:9.0f}MB  "
               f"{'to file' if r['lazy'] else 'in memory'}")
+    if "compare" in result:
+        c = result["compare"]
+        print(f"summaries of {args.compare_s:g} s in memory and to a file: {c}")
     return 0
 
 

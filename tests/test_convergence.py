@@ -96,3 +96,29 @@ def test_resonator_switch_on_with_sensor_noise_reads_as_without():
     t, y = noisy.time_s, noisy.signals["ym"]
     assert rms_noisy == pytest.approx(float(convergence_time(t, y, 0.2, window_s=1 / 200)[0]),
                                       abs=1e-12)
+
+
+@pytest.mark.parametrize("block", [50, 997])
+def test_convergence_by_blocks_from_a_file_is_the_same(block, tmp_path, monkeypatch):
+    """The block sums walked a few blocks at a time, from arrays or from an HDF5 file (two
+    signals side by side): the same numbers as the record in one piece."""
+    import h5py
+
+    import amblab.results_lazy as lazy_mod
+    from amblab.results_lazy import H5Series, H5Store
+
+    t, th, x = _signal(0.05)
+    x2 = np.column_stack([x, 0.5 * x[::-1]])
+    whole = harmonic_convergence_time(t, [x, x2], th, [1.0], 0.2, revolution_s=1 / 80.0,
+                                      fit_orders=[2.0])
+    path = tmp_path / "s.h5"
+    with h5py.File(path, "w") as f:
+        f["t"], f["th"], f["x"], f["x2"] = t, th, x, x2
+    store = H5Store(path)
+    lazy = [H5Series(store, n) for n in ("t", "th", "x", "x2")]
+    monkeypatch.setattr(lazy_mod, "BLOCK_ROWS", block)
+    for args in ((t, [x, x2], th), (lazy[0], lazy[2:], lazy[1])):
+        got = harmonic_convergence_time(args[0], args[1], args[2], [1.0], 0.2,
+                                        revolution_s=1 / 80.0, fit_orders=[2.0])
+        assert got == whole
+    assert len(whole[0]) == 3 and whole[0][0]["time_s"] == pytest.approx(TRUTH, rel=0.1)

@@ -50,7 +50,10 @@ den = [1.0, -0.9]
 name = "no plug-in"
 plugin = []
 """
-FULL = BASE.replace('preset = "mbc500"', 'preset = "mbc500"\nrotor_mass_kg = 2.0') + EXTRA
+# + the post-run tables that read the signals (each window read alone from a lazy Results)
+TABLES = 'tables = ["residual_harmonics", "bending_band_rms", "methods_shootout"]\n'
+FULL = BASE.replace('preset = "mbc500"', 'preset = "mbc500"\nrotor_mass_kg = 2.0').replace(
+    "[analysis]\n", "[analysis]\n" + TABLES) + EXTRA
 
 
 def _short(text: str, duration_s: float, sim_extra: str = "") -> str:
@@ -76,30 +79,21 @@ def pair(tmp_path_factory):
         mp.undo()
 
 
-def _compare(a, b, path, rms_scale, bad):
-    """Every number of two summaries equal to 1e-12 (relative). Harmonic amplitudes are
-    compared as complex numbers to 1e-12 of the channel's RMS in the window (the rounding
-    floor of a least-squares fit: lstsq on the window vs normal equations summed by block);
-    the dB and phase derived from them are then checked through C."""
+#: what a run measures of its own speed, not a result
+_TIMINGS = ("wall_s", "wall_ms_per_simulated_s", "recorded_to_file", "cpu_us_per_sample")
+
+
+def _compare(a, b, path, bad):
+    """Every number of two summaries equal to 1e-12 (relative), timings aside."""
     if isinstance(a, dict):
         assert set(a) == set(b), (path, set(a) ^ set(b))
-        if {"amplitude", "phase_deg", "db"} <= set(a):
-            ca = a["amplitude"] * np.exp(1j * math.radians(a["phase_deg"]))
-            cb = b["amplitude"] * np.exp(1j * math.radians(b["phase_deg"]))
-            if not abs(ca - cb) <= 1e-12 * rms_scale:
-                bad.append((path, ca, cb))
-            return
-        scale = a.get("rms", rms_scale) if isinstance(a.get("rms"), float) else rms_scale
         for k in a:
-            if k in ("wall_s", "wall_ms_per_simulated_s", "recorded_to_file"):
-                continue
-            if k in ("db", "db_change") and isinstance(a[k], dict):
-                continue  # 20 log10 of the amplitudes compared above
-            _compare(a[k], b[k], f"{path}/{k}", scale, bad)
+            if k not in _TIMINGS:
+                _compare(a[k], b[k], f"{path}/{k}", bad)
     elif isinstance(a, list):
         assert len(a) == len(b), path
         for i, (u, v) in enumerate(zip(a, b, strict=True)):
-            _compare(u, v, f"{path}[{i}]", rms_scale, bad)
+            _compare(u, v, f"{path}[{i}]", bad)
     elif isinstance(a, float) and not isinstance(a, bool):
         if not math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-300):
             bad.append((path, a, b))
@@ -108,22 +102,77 @@ def _compare(a, b, path, rms_scale, bad):
 
 
 def test_chunked_run_gives_the_in_memory_summary(pair):
+    """The whole summary (windows, ISO verdicts, the convergence tables and the post-run
+    tables) of the chunked run equals the run in memory's to 1e-12, its variant's too."""
     mem, chunked, s_mem, s_chunked = pair
     assert not mem.lazy and chunked.lazy and chunked.h5_path.is_file()
     for name in mem.signals:  # the chunk loop is bit-identical to the run in memory
         assert np.array_equal(mem.signals[name], np.asarray(chunked.signals[name]))
     assert {"iso", "tables", "windows"} <= set(s_mem)
-    assert {"convergence_s", "harmonic_convergence_s"} <= set(s_mem["tables"])
-    meta = {k: v for k, v in s_mem["meta"].items() if k not in ("wall_s",
-                                                                 "wall_ms_per_simulated_s")}
+    assert {"convergence_s", "harmonic_convergence_s", "residual_harmonics",
+            "bending_band_rms", "methods_shootout"} <= set(s_mem["tables"])
+    assert s_mem["tables"]["harmonic_convergence_s"]["plugin0"]["y"]["XT"]["1"] > 0
+    meta = {k: v for k, v in s_mem["meta"].items() if k not in _TIMINGS}
     bad: list = []
-    _compare(meta, {k: s_chunked["meta"][k] for k in meta}, "meta", 1.0, bad)
+    _compare(meta, {k: s_chunked["meta"][k] for k in meta}, "meta", bad)
     for key in ("windows", "tables", "iso", "orders"):
-        _compare(s_mem[key], s_chunked[key], key, 1.0, bad)
+        _compare(s_mem[key], s_chunked[key], key, bad)
     assert list(s_mem["variants"]) == ["no plug-in"] and chunked.variants["no plug-in"].lazy
-    for key in ("windows", "iso"):  # a variant's run, chunked to its own file
+    for key in ("windows", "iso", "tables"):  # a variant's run, chunked to its own file
         _compare(s_mem["variants"]["no plug-in"][key], s_chunked["variants"]["no plug-in"][key],
-                 f"variant/{key}", 1.0, bad)
+                 f"variant/{key}", bad)
+    assert not bad, bad[:5]
+
+
+def test_summary_harmonics_are_the_least_squares_fit(pair):
+    """The summary's harmonics (normal equations summed over 1000-row blocks) against
+    numpy's lstsq on the whole window (amblab.analysis.harmonics.harmonics): to 1e-12 of
+    the channel's RMS, the rounding floor of a least-squares fit."""
+    from amblab.analysis.harmonics import harmonics
+
+    mem, _, s_mem, _ = pair
+    n_checked = 0
+    for w, entry in zip(mem.windows, s_mem["windows"], strict=True):
+        span, reason = mem.window_span(w)
+        if reason is not None:
+            continue
+        for name, chans in entry["signals"].items():
+            c = np.asarray(harmonics(mem.signals[name][span], mem.theta_rad[span], mem.orders))
+            c = c.reshape(len(mem.orders), -1)
+            for j, (ch, item) in enumerate(chans.items()):
+                for i, o in enumerate(mem.orders):
+                    h = item["harmonics"][f"{o:g}"]
+                    got = h["amplitude"] * np.exp(1j * math.radians(h["phase_deg"]))
+                    assert abs(got - c[i, j]) <= 1e-12 * item["rms"], (w.name, name, ch, o)
+                    n_checked += 1
+    assert n_checked >= 2 * 3 * 4
+
+
+def test_xu_tables_from_the_file_equal_the_run_in_memory():
+    """xu-2017 (its base run, 1 s): the force table (harmonics of z and of the Eq. 21-23
+    estimate per window) and the convergence tables of a chunked run, read in 1000-row
+    blocks, equal the run in memory's."""
+    text = example_text("xu-2017")
+    text = "\n".join(line for line in text[: text.index("[[variant]]")].splitlines()
+                     if not line.startswith("reference_run"))  # a variant's name
+    text = text.replace("duration_s = 2.0", "duration_s = 1.0").replace(
+        "start_s = 1.5\nend_s = 2.0", "start_s = 0.8\nend_s = 1.0").replace(  # 1 s is enough
+        '"xu2017_rc_analysis"', "")  # reads no signal (the loop's design only)
+    mp = pytest.MonkeyPatch()
+    mp.setattr(run_record_mod, "BUFFER_ROWS", 64)
+    mp.setattr(lazy_mod, "BLOCK_ROWS", 1000)
+    try:
+        mem = amblab.run(text, stream=False)
+        chunked = amblab.run(text, stream=True, chunk_steps=97)
+        a, b = mem.summary(), chunked.summary()
+    finally:
+        mp.undo()
+    assert chunked.lazy and {"xu2017_force_db", "convergence_s",
+                             "harmonic_convergence_s"} <= set(a["tables"])
+    assert set(a["tables"]["xu2017_force_db"]["windows"]["after"]) >= {"fx", "fx_est"}
+    bad: list = []
+    _compare(a["tables"], b["tables"], "tables", bad)
+    _compare(a["windows"], b["windows"], "windows", bad)
     assert not bad, bad[:5]
 
 

@@ -142,3 +142,45 @@ def test_convergence_time_errors():
             convergence_time(t, x, 0.3, **args)
     with pytest.raises(ConfigError):
         convergence_time(t, x, 2.0, window_s=0.01)
+
+
+def _lazy(path, **arrays):
+    """The arrays as lazy series of an HDF5 file (what a long run's Results reads)."""
+    import h5py
+
+    from amblab.results_lazy import H5Series, H5Store
+
+    with h5py.File(path, "w") as f:
+        for name, a in arrays.items():
+            f[name] = a
+    store = H5Store(path)
+    return [H5Series(store, name) for name in arrays]
+
+
+@pytest.mark.parametrize("block", [7, 64, 1000])
+def test_convergence_time_by_blocks_is_the_definition(block, tmp_path, monkeypatch):
+    """Walked in blocks of ``block`` rows, from arrays or from a file: the settling index of
+    the docstring's definition, with the moving RMS made independently (sliding windows),
+    and the same number for every block size and source."""
+    import amblab.results_lazy as lazy_mod
+
+    t, x1 = _decay_case(1.0, 0.01, 0.05, 0.4)
+    _, x2 = _decay_case(2.0, 0.0, 0.15, 0.4)
+    x = np.column_stack([x1, x2])
+    whole = convergence_time(t, x, 0.4, window_s=0.01)
+    w = 100
+    r = np.sqrt(np.mean(sliding_window_view(x ** 2, w, axis=0), axis=-1))  # r[j]: x[j:j+w]
+    i_on = int(round(0.4 / DT))
+    for c in range(2):
+        band = 0.05 * abs(r[i_on - w, c] - r[-1, c])
+        out = np.flatnonzero(np.abs(r[i_on - w + 1:, c] - r[-1, c]) > band)
+        assert whole[c] == pytest.approx(t[i_on + int(out[-1]) + 1] - 0.4, abs=1e-12)
+    monkeypatch.setattr(lazy_mod, "BLOCK_ROWS", block)
+    assert np.array_equal(convergence_time(t, x, 0.4, window_s=0.01), whole)
+    t_l, x_l = _lazy(tmp_path / "x.h5", t=t, x=x)
+    assert np.array_equal(convergence_time(t_l, x_l, 0.4, window_s=0.01), whole)
+    x_nan = x.copy()
+    x_nan[3] = np.nan  # before every window the result reads: still refused
+    t_l, x_l = _lazy(tmp_path / "nan.h5", t=t, x=x_nan)
+    with pytest.raises(SignalError):
+        convergence_time(t_l, x_l, 0.4, window_s=0.01)

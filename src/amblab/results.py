@@ -416,7 +416,9 @@ class Results:
             ``rms`` and ``peak`` [channel unit] are over the analyzed span; ``amplitude`` A
             and ``phase_deg`` phi describe ``A cos(n theta + phi)``; ``db`` is
             ``20 log10(A / 1 unit)`` (-300 dB floor for A = 0, never ``-inf``), ``db_ref``
-            names the reference.
+            names the reference. The statistics are accumulated block by block
+            (:mod:`amblab.analysis.streaming`), from the arrays or, for a :attr:`lazy`
+            Results, from the file: the same numbers either way.
 
         Raises
         ------
@@ -434,8 +436,6 @@ class Results:
         >>> round(h["amplitude"] * 1e6, 9), round(h["phase_deg"], 6), h["db_ref"]
         (2.0, 28.64789, '1 m')
         """
-        from .analysis.harmonics import harmonics
-        from .analysis.metrics import peak, rms
         from .analysis.streaming import mean_blocks, window_stats
 
         self.check_finite()
@@ -455,28 +455,15 @@ class Results:
                     "duration_s": end_s - t0,
                     "n_samples": int(span.stop - span.start),
                     "revolutions": int(round(abs(_revolutions(theta_ends)))),
-                    "mean_speed_hz": (mean_blocks(self.speed_hz, span) if self.lazy
-                                      else float(np.mean(self.speed_hz[span]))),
+                    "mean_speed_hz": mean_blocks(self.speed_hz, span),
                 }
             else:
                 entry["whole_revolutions"] = None
                 entry["harmonics_note"] = reason
             sigs: dict[str, Any] = {}
             for name in self.summarized:
-                if self.lazy:  # RMS, peak, harmonics by blocks of the file
-                    r, p, c, note = window_stats(self, name, span, reason)
-                else:
-                    x = self.signals[name][span]
-                    r = np.atleast_1d(np.asarray(rms(x), dtype=float))
-                    p = np.atleast_1d(np.asarray(peak(x), dtype=float))
-                    c, note = None, reason
-                    if reason is None:
-                        try:
-                            c = np.asarray(harmonics(x, self.theta_rad[span], self.orders))
-                        except SignalError as exc:  # orders not separable over a short window
-                            note = f"harmonics could not be fitted: {exc}"
-                        else:
-                            c = c.reshape(len(self.orders), x.shape[1])
+                # RMS, peak, harmonics by blocks (of the file for a lazy Results)
+                r, p, c, note = window_stats(self, name, span, reason)
                 chans: dict[str, Any] = {}
                 for j, (ch, unit) in enumerate(zip(self.channels[name], self.units[name],
                                                    strict=True)):

@@ -172,11 +172,11 @@ class KeepOpen:
             self.store.close()
 
 
-def searchsorted(t, value: float) -> int:
-    """``numpy.searchsorted(t, value, side="left")`` of an array or a lazy series."""
+def searchsorted(t, value: float, side: str = "left") -> int:
+    """``numpy.searchsorted(t, value, side)`` of an array or a lazy series."""
     if is_lazy(t):
-        return t.searchsorted(value)
-    return int(np.searchsorted(t, value, side="left"))
+        return t.searchsorted(value, side=side)
+    return int(np.searchsorted(t, value, side=side))
 
 
 def window_view(res, max_rows: int = 1 << 21):

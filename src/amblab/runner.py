@@ -168,7 +168,9 @@ def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = F
     if stream:  # a long run: statistics by chunk, the arrays made as the run goes
         stats = src.speed_stats()
         theta = speed_m = theta_m = exo = None
-        speed = src.speed_angle(0, scn.n_steps)[0] if scn.plugins else None  # designs
+        # the plug-ins' designs read the speed profile (8 bytes per tick), made by blocks
+        speed = np.concatenate([src.speed_angle(k, min(scn.n_steps, k + (1 << 20)))[0]
+                                for k in range(0, scn.n_steps, 1 << 20)]) if scn.plugins else None
     else:
         c = src.chunk(0, scn.n_steps)
         speed, theta, speed_m, theta_m = c.speed_hz, c.theta_rad, c.speed_meas_hz, \
@@ -557,8 +559,8 @@ def _convergence(out: dict, loop: Loop, scn: Scenario, chans: dict) -> dict:
         for name in scn.signals:
             if name not in out:
                 continue
-            c = np.atleast_1d(convergence_time(np.asarray(out["time_s"]), np.asarray(out[name]),
-                                               t_on, window_s=window))
+            c = np.atleast_1d(convergence_time(out["time_s"], out[name], t_on,
+                                               window_s=window))  # by blocks (lazy too)
             entry[name] = {ch: (float(v) if np.isfinite(v) else None)
                            for ch, v in zip(chans[name], c, strict=True)}
         table[f"plugin{j}"] = entry

@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ConfigError, SignalError
+from .series import block_rows, blocks, length, rows, searchsorted, take
 
 __all__ = ["harmonic_track", "harmonic_convergence_time", "HarmonicConvergence",
            "harmonic_convergence_table"]
@@ -108,7 +109,7 @@ def harmonic_track(t_s: ArrayLike, x: ArrayLike, theta_rad: ArrayLike, orders: A
     if stop - start < window:
         return np.zeros(0), np.zeros((0, len(o), a2.shape[1]), complex)
     step, window = _step(window, hop)
-    sums = _BlockSums(th, a2, o, start, stop, step)
+    sums = _BlockSums(lambda i, j: th[i:j], lambda i, j: a2[i:j], o, start, stop, step)
     q = window // step
     j0 = np.arange(0, sums.nb - q + 1)
     coef, _ = sums.fit(j0, q)
@@ -138,20 +139,32 @@ def _complex(coef: np.ndarray) -> np.ndarray:
 class _BlockSums:
     """Prefix sums, over blocks of ``h`` samples of ``[start, stop)``, of ``R^T R``, ``R^T x``
     and ``x^2`` (``R`` the regressors of :func:`_design`): the least-squares fit of any run of
-    whole blocks in ``O(p^3)``."""
+    whole blocks in ``O(p^3)``.
 
-    def __init__(self, th: np.ndarray, x2: np.ndarray, orders: np.ndarray, start: int,
-                 stop: int, h: int) -> None:
-        p, c = 2 * len(orders) + 1, x2.shape[1]
+    ``th(i, j)`` and ``x(i, j)`` give the angle ``(j - i,)`` and the samples ``(j - i, c)`` of
+    rows ``i .. j - 1``; they are read a whole number of blocks at a time (about
+    :func:`~amblab.analysis.series.block_rows` rows), so memory holds one such part and the
+    sums, whatever the record's length (each block's sums do not depend on the parts).
+    """
+
+    def __init__(self, th, x, orders: np.ndarray, start: int, stop: int, h: int) -> None:
+        p = 2 * len(orders) + 1
         self.nb = nb = (stop - start) // h
-        seg = slice(start, start + nb * h)
-        r = _design(th[seg], orders).reshape(nb, h, p)
-        xb = x2[seg].reshape(nb, h, c)
-        self.g = np.concatenate([np.zeros((1, p, p)),
-                                 np.cumsum(np.einsum("bhp,bhq->bpq", r, r), axis=0)])
-        self.b = np.concatenate([np.zeros((1, p, c)),
-                                 np.cumsum(np.einsum("bhp,bhc->bpc", r, xb), axis=0)])
-        self.s = np.concatenate([np.zeros((1, c)), np.cumsum((xb * xb).sum(axis=1), axis=0)])
+        per = max(1, block_rows() // h)  # blocks per part
+        g, b, s = [np.zeros((1, p, p))], [], []
+        for j in range(0, nb, per):
+            k = min(per, nb - j)
+            i0, i1 = start + j * h, start + (j + k) * h
+            r = _design(np.asarray(th(i0, i1), float), orders).reshape(k, h, p)
+            xb = np.asarray(x(i0, i1), float)
+            xb = xb.reshape(k, h, xb.shape[-1])
+            g.append(np.einsum("bhp,bhq->bpq", r, r))
+            b.append(np.einsum("bhp,bhc->bpc", r, xb))
+            s.append((xb * xb).sum(axis=1))
+        c = b[0].shape[2] if b else 0
+        self.g = np.cumsum(np.concatenate(g), axis=0)
+        self.b = np.cumsum(np.concatenate([np.zeros((1, p, c)), *b]), axis=0)
+        self.s = np.cumsum(np.concatenate([np.zeros((1, c)), *s]), axis=0)
 
     def fit(self, j0: np.ndarray, q: int) -> tuple[np.ndarray, np.ndarray]:
         """Coefficients ``(k, p, c)`` and residual sums of squares ``(k, c)`` of the runs of
@@ -191,10 +204,14 @@ def harmonic_convergence_time(t_s: ArrayLike, x: ArrayLike, theta_rad: ArrayLike
     ----------
     t_s : array_like, shape (m,)
         Uniformly spaced sample times [s].
-    x : array_like, shape (m,) or (m, channels)
-        Signal [unit].
+    x : array_like, shape (m,) or (m, channels), or a list of them
+        Signal [unit]; a list: their channels side by side (one fit, shared regressors).
     theta_rad : array_like, shape (m,)
         Rotor angle [rad].
+
+        Arrays, or the lazy series of a :class:`~amblab.results.Results` read from its
+        file (:mod:`amblab.analysis.series`): the record is walked in blocks, one block in
+        memory, and the two give the same result.
     orders : array_like
         Targeted orders (> 0).
     t_on_s : float
@@ -235,29 +252,46 @@ def harmonic_convergence_time(t_s: ArrayLike, x: ArrayLike, theta_rad: ArrayLike
     >>> round(r[0][0]["time_s"], 4)   # the track's step: 5 samples (0.5 ms)
     0.0605
     """
-    t = np.asarray(t_s, float)
-    a = np.asarray(x, float)
-    th = np.asarray(theta_rad, float)
-    if t.ndim != 1 or a.shape[0] != t.size or th.shape != t.shape or t.size < 3:
-        raise SignalError(f"t_s {t.shape}, x {a.shape}, theta_rad {th.shape}: expected (m,) "
+    cols = x if isinstance(x, list) else [x]
+    m = length(t_s)
+    shapes = [tuple(getattr(c, "shape", np.shape(c))) for c in cols]
+    th_shape = tuple(getattr(theta_rad, "shape", np.shape(theta_rad)))
+    if (len(getattr(t_s, "shape", (m,))) != 1 or th_shape != (m,) or m < 3
+            or any(len(sh) not in (1, 2) or sh[0] != m for sh in shapes)):
+        raise SignalError(f"t_s ({m},), x {shapes}, theta_rad {th_shape}: expected (m,) "
                           "times and angles and (m,) or (m, channels) samples")
-    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(th))):
-        raise SignalError("x or theta_rad contains NaN or inf")
     if not 0 < tol < 1:
         raise ConfigError("tol", tol, "a fraction 0 < tol < 1")
     if not (math.isfinite(db) and db >= 0):
         raise ConfigError("db", db, "a finite number >= 0 [dB]")
     if not (math.isfinite(revolution_s) and revolution_s > 0):
         raise ConfigError("revolution_s", revolution_s, "a revolution > 0 [s]")
-    dt = (t[-1] - t[0]) / (t.size - 1)
+
+    def xs(i: int, j: int) -> np.ndarray:  # rows i .. j - 1 of every column, side by side
+        return np.hstack([rows(c, i, j).reshape(j - i, -1) for c in cols])
+
+    def ths(i: int, j: int) -> np.ndarray:
+        return rows(theta_rad, i, j)
+
+    # one pass over the record: NaN/inf, and the scale of each channel
+    scale = None
+    size = block_rows()
+    for i in range(0, m, size):
+        xb, tb = xs(i, min(m, i + size)), ths(i, min(m, i + size))
+        if not (np.all(np.isfinite(xb)) and np.all(np.isfinite(tb))):
+            raise SignalError("x or theta_rad contains NaN or inf")
+        top = np.max(np.abs(xb), axis=0)
+        scale = top if scale is None else np.maximum(scale, top)
+    t_first, t_last = float(rows(t_s, 0, 1)[0]), float(rows(t_s, m - 1, m)[0])
+    dt = (t_last - t_first) / (m - 1)
     targets = np.atleast_1d(np.asarray(orders, float))
     fit = list(targets) + [o for o in np.atleast_1d(np.asarray(
         fit_orders if fit_orders is not None else [], float)) if o not in targets]
     fit = np.asarray(fit, float)
-    if not (math.isfinite(t_on_s) and t[0] < t_on_s < t[-1]):
-        raise ConfigError("t_on_s", t_on_s, f"a time in ({t[0]:g}, {t[-1]:g}) [s]")
-    i_on = int(np.searchsorted(t, t_on_s - 1e-9 * dt))
-    i_end = t.size if t_end_s is None else int(np.searchsorted(t, t_end_s + 1e-9 * dt))
+    if not (math.isfinite(t_on_s) and t_first < t_on_s < t_last):
+        raise ConfigError("t_on_s", t_on_s, f"a time in ({t_first:g}, {t_last:g}) [s]")
+    i_on = int(searchsorted(t_s, t_on_s - 1e-9 * dt))
+    i_end = m if t_end_s is None else int(searchsorted(t_s, t_end_s + 1e-9 * dt))
     w1 = max(int(round(revolution_s / dt)), 2 * (2 * len(fit) + 1))
     if i_on < w1:
         raise SignalError(f"{i_on} samples before t_on_s = {t_on_s:g} s: one revolution "
@@ -266,14 +300,12 @@ def harmonic_convergence_time(t_s: ArrayLike, x: ArrayLike, theta_rad: ArrayLike
     if span < 4 * w1:
         raise SignalError(f"{span} samples after t_on_s = {t_on_s:g} s: at least four "
                           f"revolutions ({4 * w1} samples) are needed")
-    a2 = a.reshape(len(a), -1)
-    scale = np.max(np.abs(a2), axis=0)
     # blocks of about 1/16 revolution over the stretch (at most 20000 blocks)
     h0, w1 = _step(w1, max(1, w1 // 16), max_blocks=20000, span=span)
-    sums = _BlockSums(th, a2, fit, i_on, i_end, h0)
+    sums = _BlockSums(ths, xs, fit, i_on, i_end, h0)
     nb, q1 = sums.nb, w1 // h0
     # initial: the revolution before the switch-on; final: the last quarter of the stretch
-    c0 = _complex(_BlockSums(th, a2, fit, i_on - w1, i_on, w1).fit([0], 1)[0])
+    c0 = _complex(_BlockSums(ths, xs, fit, i_on - w1, i_on, w1).fit([0], 1)[0])
     q_fin = max(nb // 4, q1)
     coef_f, rss_f = sums.fit([nb - q_fin], q_fin)
     cf = _complex(coef_f)
@@ -283,7 +315,7 @@ def harmonic_convergence_time(t_s: ArrayLike, x: ArrayLike, theta_rad: ArrayLike
     out: list[list[HarmonicConvergence]] = []
     for k in range(len(targets)):
         row = []
-        for ch in range(a2.shape[1]):
+        for ch in range(scale.size):
             a_i, a_f = abs(c0[0, k, ch]), abs(cf[0, k, ch])
             band0 = max(tol * abs(a_i - a_f), (10.0 ** (db / 20.0) - 1.0) * a_f,
                         1e-12 * scale[ch])   # an order absent from the channel: no change
@@ -295,7 +327,7 @@ def harmonic_convergence_time(t_s: ArrayLike, x: ArrayLike, theta_rad: ArrayLike
                 # step about 1/16 revolution, coarser for long windows (64 per window)
                 q = mult * q1
                 j0 = np.arange(0, nb - q + 1, max(1, q // 64))
-                tracks[mult] = (t[i_on + j0 * h0] + 0.5 * (win - 1) * dt,
+                tracks[mult] = (take(t_s, i_on + j0 * h0) + 0.5 * (win - 1) * dt,
                                 np.abs(_complex(sums.fit(j0, q)[0])))
             tc, amps = tracks[mult]
             amp = amps[:, k, ch]
@@ -335,32 +367,33 @@ def harmonic_convergence_table(t_s: np.ndarray, signals: dict[str, np.ndarray],
     zero speed, or with less than a revolution before it or four after it, has no entry.
     """
     table: dict = {}
+    m = length(t_s)
     dt = float(t_s[1] - t_s[0])
     for j, t_on in enumerate(plugin_on_s):
         k_on = int(round(t_on / dt))
-        if not 0 < k_on < len(t_s):
+        if not 0 < k_on < m:
             continue
         sp = float(speed_hz[k_on])
         if abs(sp) <= 0:
             continue
-        off = np.flatnonzero(np.abs(speed_hz[k_on:] - sp) > 0.01 * abs(sp))
-        t_end = float(t_s[k_on + off[0] - 1]) if off.size else None
+        k_off = _first_off_speed(speed_hz, k_on, sp)
+        t_end = float(t_s[k_off - 1]) if k_off is not None else None
         targets = _targets(plugin_tables[j], orders)
         entry: dict = {"on_s": float(t_on), "orders": targets, "t_end_s": t_end,
                        "revolution_s": 1.0 / abs(sp)}
         names = list(signals)
         if not names:
             continue
-        cols = [np.asarray(signals[n], float).reshape(len(t_s), -1) for n in names]
+        cols = [signals[n] for n in names]
         try:  # every signal's channels in one fit (they share the regressors)
-            res = harmonic_convergence_time(t_s, np.hstack(cols), theta_rad, targets, t_on,
+            res = harmonic_convergence_time(t_s, cols, theta_rad, targets, t_on,
                                             revolution_s=1.0 / abs(sp), t_end_s=t_end,
                                             fit_orders=orders)
         except SignalError:  # too short before or after the switch-on
             continue
         windows: dict = {}
         pos = 0
-        for name, col in zip(names, cols, strict=True):
+        for name in names:
             chs = list(channels[name])
             entry[name] = {ch: {f"{o:g}": (r[pos + c]["time_s"]
                                            if math.isfinite(r[pos + c]["time_s"]) else None)
@@ -369,7 +402,17 @@ def harmonic_convergence_table(t_s: np.ndarray, signals: dict[str, np.ndarray],
             windows[name] = {ch: {f"{o:g}": r[pos + c]["window_s"]
                                   for o, r in zip(targets, res, strict=True)}
                              for c, ch in enumerate(chs)}
-            pos += col.shape[1]
+            pos += len(chs)
         entry["window_s"] = windows
         table[f"plugin{j}"] = entry
     return table
+
+
+def _first_off_speed(speed_hz, k_on: int, sp: float) -> int | None:
+    """First sample from ``k_on`` where the speed leaves ``sp`` by more than 1 %, block by
+    block (None if it never does)."""
+    for a, blk in blocks(speed_hz, k_on, length(speed_hz)):
+        off = np.flatnonzero(np.abs(blk - sp) > 0.01 * abs(sp))
+        if off.size:
+            return a + int(off[0])
+    return None

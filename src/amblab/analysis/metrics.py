@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ConfigError, SignalError
+from .series import block_rows, blocks, length, rows, searchsorted
 
 __all__ = ["rms", "peak", "moving_rms", "convergence_time"]
 
@@ -171,48 +172,69 @@ def convergence_time(t_s: ArrayLike, x: ArrayLike, t_on_s: float, *, window_s: f
     >>> round(convergence_time(t, x, 0.5, window_s=0.01), 3)   # tau ln(1/tol) = 0.300
     0.304
     """
-    t = _finite(t_s, "t_s")
-    a = _finite(x)
-    if t.ndim != 1 or t.size < 3:
-        raise SignalError(f"t_s has shape {t.shape}: expected (m,) with m >= 3")
-    if a.ndim not in (1, 2) or a.shape[0] != t.size:
-        raise SignalError(f"x has shape {a.shape}: expected ({t.size},) or ({t.size}, channels)")
-    steps = np.diff(t)
-    dt = (t[-1] - t[0]) / (t.size - 1)
-    if np.any(steps <= 0) or np.max(np.abs(steps - dt)) > 1e-6 * dt:
-        raise SignalError("t_s must be increasing and uniformly spaced")
+    m = length(t_s)
+    if len(getattr(t_s, "shape", (m,))) != 1 or m < 3:
+        raise SignalError(f"t_s has shape {getattr(t_s, 'shape', None)}: expected (m,) with "
+                          "m >= 3")
+    x_shape = tuple(getattr(x, "shape", np.shape(x)))
+    if len(x_shape) not in (1, 2) or x_shape[0] != m:
+        raise SignalError(f"x has shape {x_shape}: expected ({m},) or ({m}, channels)")
     for name, val in (("t_on_s", t_on_s), ("window_s", window_s), ("tol", tol)):
         if not np.isfinite(val):
             raise ConfigError(name, val, "a finite number")
     if not 0 < tol < 1:
         raise ConfigError("tol", tol, "a fraction 0 < tol < 1")
+    t_first, t_last = float(rows(t_s, 0, 1)[0]), float(rows(t_s, m - 1, m)[0])
+    dt = (t_last - t_first) / (m - 1)
+    size = block_rows()
+    for a in range(0, m - 1, size):  # blocks overlapping by one sample
+        tb = _finite(rows(t_s, a, min(m, a + size + 1)), "t_s")
+        steps = np.diff(tb)
+        if np.any(steps <= 0) or np.max(np.abs(steps - dt), initial=0.0) > 1e-6 * dt:
+            raise SignalError("t_s must be increasing and uniformly spaced")
     w = int(round(window_s / dt))
     if w < 1:
         raise ConfigError("window_s", window_s, f"a window of at least one sample ({dt:g} s)")
-    if not t[0] < t_on_s <= t[-1]:
-        raise ConfigError("t_on_s", t_on_s, f"a time in ({t[0]:g}, {t[-1]:g}] [s]")
-    i_on = int(np.searchsorted(t, t_on_s - 1e-9 * dt, side="left"))
+    if not t_first < t_on_s <= t_last:
+        raise ConfigError("t_on_s", t_on_s, f"a time in ({t_first:g}, {t_last:g}] [s]")
+    i_on = int(searchsorted(t_s, t_on_s - 1e-9 * dt))
     if i_on < w:
         raise SignalError(f"only {i_on} samples before t_on_s = {t_on_s:g} s: the initial RMS "
                           f"needs one window ({w} samples)")
-    if t.size - i_on < 2 * w:
-        raise SignalError(f"only {t.size - i_on} samples after t_on_s = {t_on_s:g} s: at "
+    if m - i_on < 2 * w:
+        raise SignalError(f"only {m - i_on} samples after t_on_s = {t_on_s:g} s: at "
                           f"least two windows ({2 * w} samples) are needed")
-    r = moving_rms(a, w)  # r[j] ends at sample j + w - 1
-    if r.ndim == 1:
-        return _settle(r, t, i_on, w, t_on_s, tol)
-    return np.array([_settle(r[:, c], t, i_on, w, t_on_s, tol) for c in range(r.shape[1])])
+    for _, xb in blocks(x, 0, ((i_on - w) // w) * w):  # the rows no window below reads
+        _finite(xb)
+    # r[j] = RMS of x[j : j + w] (moving_rms), j = 0 .. m - w, walked in blocks of whole
+    # windows: the same sums as moving_rms of the whole record, bit for bit
+    r_initial = _moving_rms_part(x, w, i_on - w, i_on - w + 1)[0]  # window ending at i_on - 1
+    r_final = _moving_rms_part(x, w, m - w, m - w + 1)[0]  # the record's last window
+    band = tol * np.abs(r_initial - r_final)
+    last_out = np.full(r_final.shape, -1, dtype=np.int64)  # last window outside the band
+    step = max(1, size // w) * w
+    j = i_on - w + 1  # windows ending at i_on, ..., m - 1
+    while j <= m - w:
+        j1 = min(m - w + 1, (j // w) * w + step)
+        r = _moving_rms_part(x, w, j, j1)
+        out = np.abs(r - r_final) > band
+        hit = out.any(axis=0)
+        last_out[hit] = j + (r.shape[0] - 1 - np.argmax(out[::-1][:, hit], axis=0))
+        j = j1
+    # the first window end from which r stays in the band: i_s = (last outside) + w
+    i_s = np.where(last_out < 0, i_on, last_out + w)
+    res = np.array([np.inf if k >= m - w else float(rows(t_s, k, k + 1)[0]) - t_on_s
+                    for k in i_s])
+    return float(res[0]) if len(x_shape) == 1 else res
 
 
-def _settle(r: np.ndarray, t: np.ndarray, i_on: int, w: int, t_on_s: float,
-            tol: float) -> float:
-    """Settling time of one moving-RMS channel (see :func:`convergence_time`)."""
-    r_initial = r[i_on - w]  # window ending at i_on - 1
-    r_final = r[-1]
-    band = tol * abs(r_initial - r_final)
-    after = r[i_on - w + 1:]  # windows ending at i_on, ..., m - 1
-    outside = np.flatnonzero(np.abs(after - r_final) > band)
-    i_s = i_on if outside.size == 0 else i_on + int(outside[-1]) + 1
-    if i_s >= t.size - w:  # enters the band for good only within the last window
-        return float("inf")
-    return float(t[i_s] - t_on_s)
+def _moving_rms_part(x, w: int, j0: int, j1: int) -> np.ndarray:
+    """``moving_rms(x, w)[j0:j1]`` as 2-D (rows, channels), from the rows it needs only.
+
+    The rows are read from ``w * floor(j0 / w)``: the blocks of :func:`moving_rms` keep their
+    alignment, so the sums are those of the whole record's, bit for bit.
+    """
+    a = (j0 // w) * w
+    seg = _finite(rows(x, a, j1 - 1 + w))
+    seg = seg.reshape(seg.shape[0], -1)
+    return moving_rms(seg, w)[j0 - a : j1 - a]

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..errors import SignalError
 from .harmonics import harmonics, whole_revolutions
+from .series import length, rows, searchsorted
 from .tables import TABLES
 
 __all__ = ["residual_harmonics_table", "MAX_ORDER"]
@@ -22,13 +23,20 @@ __all__ = ["residual_harmonics_table", "MAX_ORDER"]
 MAX_ORDER = 130  # orders 2..130: the N +/- 1 and 2N +/- 1 of N = 60
 
 
-def _one(x: np.ndarray, theta: np.ndarray, max_order: int, stair: list[int]) -> dict:
+def _projector(theta: np.ndarray, max_order: int) -> np.ndarray:
+    """``exp(-j n theta)`` for orders ``n = 1 .. max_order``: (orders, samples), one per
+    window (shared by its channels)."""
+    return np.exp(-1j * np.outer(np.arange(1, max_order + 1, dtype=float), theta))
+
+
+def _one(x: np.ndarray, theta: np.ndarray, proj: np.ndarray, stair: list[int]) -> dict:
+    max_order = proj.shape[0]
     orders = np.arange(1, max_order + 1, dtype=float)
     c1 = harmonics(x, theta, [1.0])[0]
     # orders 2..max_order by projection on exp(-j n theta) over the whole revolutions (exact
     # DFT sums at constant speed; a least-squares fit of 260 columns would cost ~1000x more)
     xc = x - np.mean(x)
-    c = 2.0 * (np.exp(-1j * np.outer(orders, theta)) @ xc) / len(x)
+    c = 2.0 * (proj @ xc) / len(x)
     c[0] = c1
     a = np.abs(c)
     fit1 = np.real(c1 * np.exp(1j * theta))
@@ -66,17 +74,21 @@ def residual_harmonics_table(results, max_order: int = MAX_ORDER) -> dict:
     out: dict = {}
     stair = _staircase_orders(results)
     t = results.time_s
-    for w in results.windows:
-        sel = np.flatnonzero((t >= w.start_s - 1e-12) & (t < w.end_s - 1e-12))
+    n = length(t)
+    for w in results.windows:  # each window read alone (a lazy Results: from its file)
+        i0, i1 = searchsorted(t, w.start_s - 1e-12), searchsorted(t, w.end_s - 1e-12)
         entry: dict = {}
         try:
-            if sel.size < 2 or np.any(np.diff(results.theta_rad[sel]) <= 0):
+            theta_w = rows(results.theta_rad, i0, min(n, i1 + 1))  # and the sample after
+            if i1 - i0 < 2 or np.any(np.diff(theta_w[: i1 - i0]) <= 0):
                 raise SignalError("the window needs forward rotation")
-            sl = whole_revolutions(results.theta_rad, int(sel[0]), int(sel[-1]) + 1)
-            th = results.theta_rad[sl]
+            sl = whole_revolutions(theta_w, 0, i1 - i0)
+            th = theta_w[sl]
+            proj = _projector(th, max_order)
             for name in results.summary_signals:
-                x = np.atleast_2d(results.signals[name].T).T[sl]
-                entry[name] = {ch: _one(x[:, j], th, max_order, stair)
+                x = rows(results.signals[name], i0 + sl.start, i0 + sl.stop)
+                x = x.reshape(x.shape[0], -1)
+                entry[name] = {ch: _one(x[:, j], th, proj, stair)
                                for j, ch in enumerate(results.channels[name])}
         except (SignalError, ValueError) as exc:
             entry = {"note": str(exc)}

@@ -37,10 +37,15 @@ import numpy as np
 
 from ..errors import ConfigError, SignalError
 from .convergence import harmonic_convergence_time
+from .series import block_rows, blocks, is_lazy, length, rows, searchsorted
+from .streaming import mean_blocks
 from .tables import TABLE_FIGURES, TABLES
 
 __all__ = ["shootout_table", "shootout_run", "format_shootout", "shootout_jobs",
-           "peak_sensitivity"]
+           "peak_sensitivity", "CPU_TICKS_LONG_RUN"]
+
+#: ticks a long run's ``cpu_us_per_sample`` is timed over (its inputs are made by chunks)
+CPU_TICKS_LONG_RUN = 1 << 16
 
 
 def peak_sensitivity(prog, speed_hz: float, n_axes: int, orders=(1.0, 2.0, 3.0)
@@ -79,12 +84,18 @@ def shootout_run(results, loop) -> dict:
     prog = loop.program
     n_axes = len(loop.plant.outputs)
     angle = any(sp.kind in ("angle_rc", "angle_lti") for sp in prog.specs)
-    # CPU time of the simulation per tick, best of three runs (the run's own and two more)
-    n = len(loop.speed_hz)
-    best = float(results.meta.get("wall_s", math.inf))
-    for _ in range(2):
+    # CPU time of the simulation per tick, best of three runs (the run's own and two more);
+    # a long run (its inputs made chunk by chunk): three runs of its first ticks
+    if loop.exo is not None:
+        n, exo, speed, theta = len(loop.speed_hz), loop.exo, loop.speed_hz, loop.theta_rad
+        best, repeats = float(results.meta.get("wall_s", math.inf)), 2
+    else:
+        n = min(loop.inputs.n, CPU_TICKS_LONG_RUN)
+        c = loop.inputs.chunk(0, n)
+        exo, speed, theta, best, repeats = c.exo, c.speed_hz, c.theta_rad, math.inf, 3
+    for _ in range(repeats):
         t0 = time.process_time()
-        simulate(prog, n, exo=loop.exo, speed_hz=loop.speed_hz, theta_rad=loop.theta_rad,
+        simulate(prog, n, exo=exo, speed_hz=speed, theta_rad=theta,
                  record=list(results.signals))
         best = min(best, time.process_time() - t0)
     out: dict = {"cpu_us_per_sample": 1e6 * best / max(n, 1), "peak_s": {}}
@@ -99,9 +110,10 @@ def shootout_run(results, loop) -> dict:
         if angle:
             out["peak_s"][w.name] = None
             continue
-        span = (results.time_s >= w.start_s) & (results.time_s <= w.end_s)
+        i0 = searchsorted(results.time_s, w.start_s)
+        i1 = searchsorted(results.time_s, w.end_s, side="right")
         vals = []
-        for sp in ([0.0] if fixed else _window_speeds(results.speed_hz[span])):
+        for sp in ([0.0] if fixed else _window_speeds(rows(results.speed_hz, i0, i1))):
             if sp not in cache:
                 cache[sp] = peak_sensitivity(prog, sp, n_axes, results.orders)
             vals.append(cache[sp])
@@ -112,22 +124,43 @@ def shootout_run(results, loop) -> dict:
 def _stretch(results, w) -> tuple[float, float] | None:
     """The constant-speed stretch a window lies in, and its start event (or None)."""
     t, sp = results.time_s, results.speed_hz
-    span = np.flatnonzero((t >= w.start_s) & (t <= w.end_s))
-    s0 = sp[span[0]]
-    if s0 <= 0 or np.any(np.abs(sp[span] - s0) > 1e-9 * abs(s0)):
+    i_a = searchsorted(t, w.start_s)
+    i_b = searchsorted(t, w.end_s, side="right")
+    if i_b <= i_a:
         return None
-    i0 = span[0]
-    while i0 > 0 and abs(sp[i0 - 1] - s0) <= 1e-9 * abs(s0):
-        i0 -= 1
-    i1 = span[-1]
-    while i1 + 1 < len(sp) and abs(sp[i1 + 1] - s0) <= 1e-9 * abs(s0):
-        i1 += 1
-    starts = [float(t[i0])] if i0 > 0 else []
+    s0 = float(sp[i_a])
+    tol = 1e-9 * abs(s0)
+    if s0 <= 0 or np.any(np.abs(rows(sp, i_a, i_b) - s0) > tol):
+        return None
+    i0, i1 = _speed_run(sp, i_a, i_b - 1, s0, tol)
+    t0, t1 = float(t[i0]), float(t[i1])
+    starts = [t0] if i0 > 0 else []
     ons = [r["on_s"] for r in results.meta.get("plugin_reports", [])]
-    starts += [o for o in ons if t[i0] <= o <= t[i1]]
+    starts += [o for o in ons if t0 <= o <= t1]
     if not starts:
         return None
-    return max(starts), float(t[i1])
+    return max(starts), t1
+
+
+def _speed_run(sp, i0: int, i1: int, s0: float, tol: float) -> tuple[int, int]:
+    """First and last sample of the run of speeds within ``tol`` of ``s0`` around
+    ``i0 .. i1``, read block by block (a lazy series: from its file)."""
+    n = length(sp)
+    start, a = 0, i0
+    while a > 0:  # backwards from i0
+        lo = max(0, a - block_rows())
+        off = np.flatnonzero(np.abs(rows(sp, lo, a) - s0) > tol)
+        if off.size:
+            start = lo + int(off[-1]) + 1
+            break
+        a = lo
+    end = n - 1
+    for b, blk in blocks(sp, i1 + 1, n):  # forwards from i1
+        off = np.flatnonzero(np.abs(blk - s0) > tol)
+        if off.size:
+            end = b + int(off[0]) - 1
+            break
+    return start, end
 
 
 def _convergence(results, w, orders) -> float | None:
@@ -135,7 +168,7 @@ def _convergence(results, w, orders) -> float | None:
     if st is None or "ym" not in results.signals:
         return None
     t0, t1 = st
-    k = int(np.searchsorted(results.time_s, w.start_s))
+    k = searchsorted(results.time_s, w.start_s)
     speed = abs(float(results.speed_hz[k]))
     try:
         res = harmonic_convergence_time(results.time_s, results.signals["ym"],
@@ -170,8 +203,11 @@ def _not_run(results) -> list[dict]:
         return []
     dt = scn.dt_s
     out = []
+    speed = results.speed_hz  # what the probes read of it: its mean (a long run: by blocks)
+    if is_lazy(speed):
+        speed = np.array([mean_blocks(speed, slice(0, length(speed)))])
     ctx = PluginContext(plant=plant, controller=None, controller_at=lambda _s: None,
-                        stabilizer=None, dt_s=dt, index=0, speed_hz=results.speed_hz,
+                        stabilizer=None, dt_s=dt, index=0, speed_hz=speed,
                         duration_s=scn.duration_s)
     probes = [
         ("Xu (2017) GNF + displacement-stiffness feed-forward + plug-in RC (xu_gnf, xu_rc)",

@@ -1,17 +1,19 @@
-"""The summary's statistics of a window computed block by block (a lazy ``Results``).
+"""The summary's statistics of a window, computed block by block.
 
-A long run's series stay in ``results.h5`` (:mod:`amblab.results_lazy`); the summary reads
-each window in blocks of :data:`~amblab.results_lazy.BLOCK_ROWS` rows and accumulates:
+Every :meth:`Results.summary <amblab.results.Results.summary>` reads each window in blocks
+of :data:`~amblab.results_lazy.BLOCK_ROWS` rows (:mod:`amblab.analysis.series`): from the
+file for a long run whose series stay in ``results.h5`` (:mod:`amblab.results_lazy`), from
+the arrays otherwise, in the same blocks, so that the two give the same numbers bit for bit.
+It accumulates:
 
-- RMS: the sum of squares over the window (``sqrt(sum x^2 / n)``; numpy's pairwise sum of the
-  whole window agrees to rounding), the peak ``max |x|``;
-- harmonics (:func:`amblab.analysis.harmonics.harmonics`: the least-squares fit of
+- RMS: the sum of squares over the window (``sqrt(sum x^2 / n)``), the peak ``max |x|``;
+- harmonics (the fit of :func:`amblab.analysis.harmonics.harmonics`,
   ``c_0 + sum_n Re(C_n exp(j n theta))``) through the normal equations ``(M^T M) c = M^T x``,
   the Gram matrix and the right-hand side summed block by block. Over the windows the summary
   uses (whole revolutions) the columns are nearly orthogonal (condition number of ``M`` near
   1.4), so squaring it costs nothing measurable: the same refusal (condition number of ``M``
-  above 1e3, i.e. of ``M^T M`` above 1e6) and the same estimates to about 1e-13
-  (tests/test_long_run.py compares both summaries);
+  above 1e3, i.e. of ``M^T M`` above 1e6) and the estimates of ``numpy.linalg.lstsq`` to
+  rounding (tests/test_long_run.py);
 - the check for NaN/inf (the same message as :meth:`Results.check_finite`).
 
 Memory: one block per signal, whatever the window's length.
@@ -23,16 +25,14 @@ import numpy as np
 
 from ..errors import SignalError
 from .harmonics import _MAX_CONDITION, _SAMPLES_PER_PARAMETER, _TWO_PI, _check_orders
+from .series import blocks, rows
 
 __all__ = ["window_stats", "mean_blocks", "check_finite_blocks", "harmonics_blocks"]
 
 
 def _blocks(series, span: slice):
-    """``(start, block)`` of a lazy series or an array over ``span``."""
-    if hasattr(series, "blocks"):
-        yield from series.blocks(span.start, span.stop)
-    else:
-        yield span.start, np.asarray(series[span])
+    """``(start, block)`` of a lazy series or an array over ``span`` (the same blocks)."""
+    return blocks(series, span.start, span.stop)
 
 
 def mean_blocks(series, span: slice) -> float:
@@ -93,7 +93,7 @@ def window_stats(res, name: str, span: slice, reason: str | None):
     def walk():
         theta = res.theta_rad
         for a, x in _blocks(x_series, span):
-            th = np.asarray(theta[a : a + x.shape[0]])
+            th = rows(theta, a, a + x.shape[0])
             yield x, th
 
     c, note = None, reason

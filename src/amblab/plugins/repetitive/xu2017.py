@@ -438,16 +438,20 @@ def xu_force_table(results) -> dict:
     values (an FFT in dB; the paper does not state its scaling).
     """
     from ...analysis.harmonics import harmonics
+    from ...analysis.series import rows
     from ...plants.rigid_rotor import force_estimate_matrix
 
     if "z" not in results.signals:
         return {"note": 'record "z" (the transmitted force/torque) for this table'}
-    sig = {"z": (results.signals["z"], results.channels["z"])}
+    sig = {"z": (lambda sl: rows(results.signals["z"], sl.start, sl.stop),
+                 results.channels["z"])}
     if "z_est" in results.signals:
-        sig["z_est"] = (results.signals["z_est"], results.channels["z_est"])
+        sig["z_est"] = (lambda sl: rows(results.signals["z_est"], sl.start, sl.stop),
+                        results.channels["z_est"])
     elif "ym" in results.signals and results.signals["ym"].shape[1] == 8:
-        est = results.signals["ym"] @ force_estimate_matrix(xu2017_params()).T
-        sig["z_est"] = (est, [f"{c}_est" for c in results.channels["z"]])
+        est = force_estimate_matrix(xu2017_params()).T
+        sig["z_est"] = (lambda sl: rows(results.signals["ym"], sl.start, sl.stop) @ est,
+                        [f"{c}_est" for c in results.channels["z"]])
     chans = [("z", "fx"), ("z", "palpha")] + ([("z_est", "fx_est"), ("z_est", "palpha_est")]
                                               if "z_est" in sig else [])
     orders = [1, 3, 5]
@@ -461,11 +465,11 @@ def xu_force_table(results) -> dict:
         if reason is not None:
             out["windows"][w.name] = {"note": reason}
             continue
-        th = results.theta_rad[span]
+        th = rows(results.theta_rad, span.start, span.stop)  # the window alone (lazy too)
         entry = {"revolutions": float((th[-1] - th[0] + (th[1] - th[0])) / (2 * math.pi)),
                  "n_samples": int(th.size)}
         for name, ch in chans:
-            x = sig[name][0][span, sig[name][1].index(ch)]
+            x = sig[name][0](span)[:, sig[name][1].index(ch)]
             c = harmonics(x, th, orders)
             entry[ch] = [float(20 * np.log10(max(abs(v), 1e-15))) for v in c]
         out["windows"][w.name] = entry

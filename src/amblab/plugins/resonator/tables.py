@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...analysis.series import rows, searchsorted
 from ...analysis.spectrum import psd
 from ...analysis.tables import TABLES
 
@@ -24,13 +25,13 @@ def bending_band_rms(results) -> dict:
     """Band RMS 2.2-2.6 kHz per window, signal (``y``, ``ym``) and channel."""
     dt = float(results.time_s[1] - results.time_s[0])
     out: dict = {"band_hz": list(BAND_HZ)}
-    for w in results.windows:
-        k = (results.time_s >= w.start_s) & (results.time_s < w.end_s)
+    for w in results.windows:  # each window read alone (a lazy Results: from its file)
+        i0, i1 = searchsorted(results.time_s, w.start_s), searchsorted(results.time_s, w.end_s)
         entry = {}
         for sig in ("y", "ym"):
-            if sig not in results.signals or k.sum() < 16:
+            if sig not in results.signals or i1 - i0 < 16:
                 continue
-            x = results.signals[sig][k]
+            x = rows(results.signals[sig], i0, i1)
             f, p = psd(x, dt, nperseg=min(len(x), int(round(0.1 / dt))))
             band = (f >= BAND_HZ[0]) & (f <= BAND_HZ[1])
             rms = np.sqrt(np.sum(p[band], axis=0) * f[1])
