@@ -88,7 +88,7 @@ t2 = time.perf_counter()
 stats = {"numbers": 0, "different": 0, "max_rel": 0.0}
 def walk(x, y):
     if isinstance(x, dict):
-        assert set(x) == set(y), set(x) ^ set(y)
+        assert set(x) - SKIP == set(y) - SKIP, set(x) ^ set(y)
         for k in x:
             if k not in SKIP:
                 walk(x[k], y[k])

@@ -22,7 +22,8 @@ from amblab.errors import ScenarioError, SimulationError
 from amblab.results_io import write_results
 from amblab.run_inputs import RunInputs
 from amblab.runner import resolve_plant
-from amblab.scenario import example_text, load_scenario
+from amblab.scenario import example_text, load_scenario, scenario_from_dict
+from test_fuzz import SHORT
 
 BASE = example_text("mbc500-lqgi")
 # + bearing planes and a rotor mass (the ISO 14839-2 / 21940-11 verdicts of the summary) and a
@@ -310,3 +311,21 @@ def test_stopped_run_leaves_a_readable_file():
     assert len(back.time_s) == tick == len(mem.time_s) and 0 < tick < 20_000
     for name in mem.signals:
         assert np.array_equal(back.signals[name], mem.signals[name], equal_nan=True)
+
+
+@pytest.mark.parametrize("name", sorted(SHORT))
+def test_every_example_recorded_to_a_file_gives_its_summary(name, monkeypatch):
+    """Every shipped example (its base run, 0.1 s, one window, as the fuzz test shortens
+    them) recorded to a file in 101-tick chunks and read back in 333-row blocks: the whole
+    summary, tables included, equals the run in memory's (a table that cannot read a lazy
+    Results would raise here)."""
+    monkeypatch.setattr(lazy_mod, "BLOCK_ROWS", 333)
+    mem = amblab.run(scenario_from_dict(SHORT[name]), stream=False)
+    chunked = amblab.run(scenario_from_dict(SHORT[name]), stream=True, chunk_steps=101)
+    assert chunked.lazy and not mem.lazy
+    a, b = mem.summary(), chunked.summary()
+    bad: list = []
+    for key in ("windows", "tables", "iso", "orders"):
+        if key in a:
+            _compare(a[key], b[key], key, bad)
+    assert not bad, bad[:5]

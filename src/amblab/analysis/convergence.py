@@ -20,6 +20,12 @@ window does not delay the result by its length; the track steps by about 1/16 re
 (1/64 of the window for windows longer than 4 revolutions). The convergence time is the first centre
 from which the track stays in the band up to the end of the stretch, minus the switch-on
 time (``inf`` if it only enters the band for good at the stretch's last window).
+
+The fits come from running sums of the normal equations over blocks of about 1/16
+revolution, walked part by part (:mod:`amblab.analysis.series`: arrays, or the lazy series
+of a long run's file): one walk for the final amplitude and the noise, one for the tracks,
+each holding one part and the last window's sums, so memory does not grow with the record
+(an hour at 10 kHz: about 720 000 blocks, never held together).
 """
 
 from __future__ import annotations
@@ -136,52 +142,119 @@ def _complex(coef: np.ndarray) -> np.ndarray:
     return coef[:, 1::2, :] + 1j * coef[:, 2::2, :]
 
 
-class _BlockSums:
-    """Prefix sums, over blocks of ``h`` samples of ``[start, stop)``, of ``R^T R``, ``R^T x``
-    and ``x^2`` (``R`` the regressors of :func:`_design`): the least-squares fit of any run of
-    whole blocks in ``O(p^3)``.
+def _parts(th, x, orders: np.ndarray, start: int, nb: int, h: int):
+    """``(j, g, b, s)``: the sums over each block ``j .. j + k - 1`` (of ``h`` samples from
+    ``start``) of ``R^T R`` ``(k, p, p)``, ``R^T x`` ``(k, p, c)`` and ``x^2`` ``(k, c)``,
+    ``R`` the regressors of :func:`_design`, part by part.
 
     ``th(i, j)`` and ``x(i, j)`` give the angle ``(j - i,)`` and the samples ``(j - i, c)`` of
     rows ``i .. j - 1``; they are read a whole number of blocks at a time (about
-    :func:`~amblab.analysis.series.block_rows` rows), so memory holds one such part and the
-    sums, whatever the record's length (each block's sums do not depend on the parts).
+    :func:`~amblab.analysis.series.block_rows` rows): memory for one part, whatever the
+    record's length (a block's sums do not depend on the parts).
     """
+    p = 2 * len(orders) + 1
+    per = max(1, block_rows() // h)  # blocks per part
+    for j in range(0, nb, per):
+        k = min(per, nb - j)
+        i0, i1 = start + j * h, start + (j + k) * h
+        r = _design(np.asarray(th(i0, i1), float), orders).reshape(k, h, p)
+        xb = np.asarray(x(i0, i1), float)
+        xb = xb.reshape(k, h, xb.shape[-1])
+        yield (j, np.einsum("bhp,bhq->bpq", r, r), np.einsum("bhp,bhc->bpc", r, xb),
+               (xb * xb).sum(axis=1))
+
+
+def _prefix_parts(th, x, orders: np.ndarray, start: int, nb: int, h: int):
+    """``(j, G, B, S)``: the prefix sums of :func:`_parts` at block counts ``j .. j + k``
+    (``G[0]`` is the running total before the part), carried from part to part: the
+    numbers of one cumulative sum over the whole stretch (``cumsum`` adds in order)."""
+    carry = None
+    for j, g, b, s in _parts(th, x, orders, start, nb, h):
+        if carry is None:
+            carry = (np.zeros(g.shape[1:]), np.zeros(b.shape[1:]), np.zeros(s.shape[1:]))
+        out = tuple(np.cumsum(np.concatenate([c[None], v]), axis=0)
+                    for c, v in zip(carry, (g, b, s), strict=True))
+        yield (j, *out)
+        carry = tuple(v[-1] for v in out)
+
+
+def _solve(g: np.ndarray, b: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients ``(k, p, c)`` and residual sums of squares ``(k, c)`` from the normal
+    equations' sums ``g`` ``(k, p, p)``, ``b`` ``(k, p, c)``, ``s`` ``(k, c)``;
+    ill-conditioned runs (normal matrix above 1e6, regressors above 1e3) are NaN."""
+    lam = np.linalg.eigvalsh(g)
+    ok = lam[:, 0] > 1e-6 * lam[:, -1]
+    coef = np.full(b.shape, np.nan)
+    rss = np.full((g.shape[0], b.shape[2]), np.nan)
+    if np.any(ok):
+        coef[ok] = np.linalg.solve(g[ok], b[ok])
+        rss[ok] = s[ok] - np.einsum("kpc,kpc->kc", b[ok], coef[ok])
+    return coef, rss
+
+
+class _BlockSums:
+    """Prefix sums, over blocks of ``h`` samples of ``[start, stop)``, of ``R^T R``, ``R^T x``
+    and ``x^2`` (:func:`_parts`): the least-squares fit of any run of whole blocks in
+    ``O(p^3)``. Memory for every block's sums: for a short stretch (a long one is walked by
+    :func:`_tracks` instead)."""
 
     def __init__(self, th, x, orders: np.ndarray, start: int, stop: int, h: int) -> None:
-        p = 2 * len(orders) + 1
         self.nb = nb = (stop - start) // h
-        per = max(1, block_rows() // h)  # blocks per part
-        g, b, s = [np.zeros((1, p, p))], [], []
-        for j in range(0, nb, per):
-            k = min(per, nb - j)
-            i0, i1 = start + j * h, start + (j + k) * h
-            r = _design(np.asarray(th(i0, i1), float), orders).reshape(k, h, p)
-            xb = np.asarray(x(i0, i1), float)
-            xb = xb.reshape(k, h, xb.shape[-1])
-            g.append(np.einsum("bhp,bhq->bpq", r, r))
-            b.append(np.einsum("bhp,bhc->bpc", r, xb))
-            s.append((xb * xb).sum(axis=1))
-        c = b[0].shape[2] if b else 0
-        self.g = np.cumsum(np.concatenate(g), axis=0)
-        self.b = np.cumsum(np.concatenate([np.zeros((1, p, c)), *b]), axis=0)
-        self.s = np.cumsum(np.concatenate([np.zeros((1, c)), *s]), axis=0)
+        parts = list(_prefix_parts(th, x, orders, start, nb, h))
+        self.g, self.b, self.s = (np.concatenate([parts[0][i][:1]] + [q[i][1:] for q in parts])
+                                  for i in (1, 2, 3))
 
     def fit(self, j0: np.ndarray, q: int) -> tuple[np.ndarray, np.ndarray]:
-        """Coefficients ``(k, p, c)`` and residual sums of squares ``(k, c)`` of the runs of
-        ``q`` blocks starting at blocks ``j0``; ill-conditioned runs (normal matrix above
-        1e6, regressors above 1e3) are NaN."""
+        """:func:`_solve` of the runs of ``q`` blocks starting at blocks ``j0``."""
         j0 = np.asarray(j0, int)
-        g = self.g[j0 + q] - self.g[j0]
-        b = self.b[j0 + q] - self.b[j0]
-        lam = np.linalg.eigvalsh(g)
-        ok = lam[:, 0] > 1e-6 * lam[:, -1]
-        coef = np.full(b.shape, np.nan)
-        rss = np.full((len(j0), b.shape[2]), np.nan)
-        if np.any(ok):
-            coef[ok] = np.linalg.solve(g[ok], b[ok])
-            rss[ok] = (self.s[j0 + q] - self.s[j0])[ok] - np.einsum("kpc,kpc->kc", b[ok],
-                                                                      coef[ok])
-        return coef, rss
+        return _solve(self.g[j0 + q] - self.g[j0], self.b[j0 + q] - self.b[j0],
+                      self.s[j0 + q] - self.s[j0])
+
+
+def _sums_at(th, x, orders, start: int, nb: int, h: int, at: list[int]) -> list[tuple]:
+    """The prefix sums ``(G, B, S)`` at block counts ``at``, in one walk of the stretch."""
+    found: dict[int, tuple] = {}
+    for j, g, b, s in _prefix_parts(th, x, orders, start, nb, h):
+        for a in at:
+            if j <= a <= j + g.shape[0] - 1:
+                found[a] = (g[a - j], b[a - j], s[a - j])
+    return [found[a] for a in at]
+
+
+def _tracks(th, x, orders, start: int, nb: int, h: int, plans: dict) -> dict:
+    """Last window outside its band of each tracked (order, channel), one walk of the stretch.
+
+    ``plans``: ``q`` (window in blocks) -> ``(j0, a_f, band, sel)``: window starts [blocks],
+    the final amplitudes and bands ``(orders, channels)`` and which of them use this window.
+    Returns ``q`` -> ``(orders, channels)`` index into ``j0`` of the last window whose
+    amplitude ``|C|`` is outside ``|C - a_f| <= band`` (NaN counts as outside; -1: none).
+    Memory: one part and the prefix sums of the last ``q`` blocks.
+    """
+    last = {q: np.full(plan[1].shape, -1, np.int64) for q, plan in plans.items()}
+    done = dict.fromkeys(plans, 0)  # windows of each plan fitted so far
+    buf = None  # (first block count held, G, B, S)
+    for j, g, b, s in _prefix_parts(th, x, orders, start, nb, h):
+        if buf is None:
+            buf = (j, g, b, s)
+        else:
+            buf = (buf[0], *(np.concatenate([old, new[1:]]) for old, new in
+                              zip(buf[1:], (g, b, s), strict=True)))
+        lo, hi = buf[0], buf[0] + buf[1].shape[0] - 1  # prefix counts lo .. hi held
+        for q, (j0, a_f, band, sel) in plans.items():
+            n_ready = int(np.searchsorted(j0, hi - q, side="right"))
+            if n_ready > done[q]:
+                idx = j0[done[q]:n_ready]
+                coef, _ = _solve(*(v[idx + q - lo] - v[idx - lo] for v in buf[1:]))
+                amps = np.abs(_complex(coef))[:, : a_f.shape[0]]
+                out = ~(np.abs(amps - a_f) <= band) & sel
+                hit = out.any(axis=0)
+                pos = done[q] + (out.shape[0] - 1 - np.argmax(out[::-1], axis=0))
+                last[q] = np.where(hit, pos, last[q])
+                done[q] = n_ready
+        keep = min((int(plan[0][done[q]]) for q, plan in plans.items()
+                    if done[q] < len(plan[0])), default=hi)
+        buf = (keep, *(v[keep - lo:] for v in buf[1:]))
+    return last
 
 
 class HarmonicConvergence(dict):
@@ -302,43 +375,51 @@ def harmonic_convergence_time(t_s: ArrayLike, x: ArrayLike, theta_rad: ArrayLike
                           f"revolutions ({4 * w1} samples) are needed")
     # blocks of about 1/16 revolution over the stretch (at most 20000 blocks)
     h0, w1 = _step(w1, max(1, w1 // 16), max_blocks=20000, span=span)
-    sums = _BlockSums(ths, xs, fit, i_on, i_end, h0)
-    nb, q1 = sums.nb, w1 // h0
+    nb, q1 = span // h0, w1 // h0
     # initial: the revolution before the switch-on; final: the last quarter of the stretch
     c0 = _complex(_BlockSums(ths, xs, fit, i_on - w1, i_on, w1).fit([0], 1)[0])
     q_fin = max(nb // 4, q1)
-    coef_f, rss_f = sums.fit([nb - q_fin], q_fin)
+    lo_f, hi_f = _sums_at(ths, xs, fit, i_on, nb, h0, [nb - q_fin, nb])
+    coef_f, rss_f = _solve(*((b - a)[None] for a, b in zip(lo_f, hi_f, strict=True)))
     cf = _complex(coef_f)
     sigma_r = np.sqrt(np.maximum(rss_f[0], 0.0) / (q_fin * h0))
     longest = max(m_ for m_ in _MULTIPLES if m_ * q1 <= max(q1, nb // 4))
-    tracks: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    out: list[list[HarmonicConvergence]] = []
-    for k in range(len(targets)):
-        row = []
-        for ch in range(scale.size):
-            a_i, a_f = abs(c0[0, k, ch]), abs(cf[0, k, ch])
-            band0 = max(tol * abs(a_i - a_f), (10.0 ** (db / 20.0) - 1.0) * a_f,
+    n_t, n_c = len(targets), scale.size
+    a_i, a_f = np.abs(c0[0, :n_t]), np.abs(cf[0, :n_t])
+    mult = np.zeros((n_t, n_c), int)
+    band = np.zeros((n_t, n_c))
+    for k in range(n_t):
+        for ch in range(n_c):
+            band0 = max(tol * abs(a_i[k, ch] - a_f[k, ch]),
+                        (10.0 ** (db / 20.0) - 1.0) * a_f[k, ch],
                         1e-12 * scale[ch])   # an order absent from the channel: no change
-            mult = next((m_ for m_ in _MULTIPLES if m_ <= longest and _NOISE_SIGMAS
-                         * sigma_r[ch] * math.sqrt(2.0 / (m_ * w1)) <= band0), longest)
-            win = mult * w1
-            band = max(band0, _NOISE_SIGMAS * sigma_r[ch] * math.sqrt(2.0 / win))
-            if mult not in tracks:
-                # step about 1/16 revolution, coarser for long windows (64 per window)
-                q = mult * q1
-                j0 = np.arange(0, nb - q + 1, max(1, q // 64))
-                tracks[mult] = (take(t_s, i_on + j0 * h0) + 0.5 * (win - 1) * dt,
-                                np.abs(_complex(sums.fit(j0, q)[0])))
-            tc, amps = tracks[mult]
-            amp = amps[:, k, ch]
-            outside = np.flatnonzero(~(np.abs(amp - a_f) <= band))   # NaN counts as outside
-            first = 0 if outside.size == 0 else int(outside[-1]) + 1
-            if first >= len(tc) - 1:  # in the band for good only at the last window
+            mult[k, ch] = next((m_ for m_ in _MULTIPLES if m_ <= longest and _NOISE_SIGMAS
+                                * sigma_r[ch] * math.sqrt(2.0 / (m_ * w1)) <= band0), longest)
+            band[k, ch] = max(band0, _NOISE_SIGMAS * sigma_r[ch]
+                              * math.sqrt(2.0 / (mult[k, ch] * w1)))
+    # the track of each window length used: starts every about 1/16 revolution, coarser for
+    # long windows (64 per window), the amplitude at the window's centre
+    plans = {}
+    for m_ in sorted(set(mult.ravel().tolist())):
+        q = m_ * q1
+        plans[q] = (np.arange(0, nb - q + 1, max(1, q // 64)), a_f, band, mult == m_)
+    last = _tracks(ths, xs, fit, i_on, nb, h0, plans)
+    out: list[list[HarmonicConvergence]] = []
+    for k in range(n_t):
+        row = []
+        for ch in range(n_c):
+            q = int(mult[k, ch]) * q1
+            j0 = plans[q][0]
+            win = int(mult[k, ch]) * w1
+            first = int(last[q][k, ch]) + 1
+            if first >= len(j0) - 1:  # in the band for good only at the last window
                 time = math.inf
             else:
-                time = float(tc[first] - t_on_s)
-            row.append(HarmonicConvergence(time_s=time, initial=float(a_i), final=float(a_f),
-                                           band=float(band), window_s=float(win * dt),
+                tc = take(t_s, [i_on + int(j0[first]) * h0])[0] + 0.5 * (win - 1) * dt
+                time = float(tc - t_on_s)
+            row.append(HarmonicConvergence(time_s=time, initial=float(a_i[k, ch]),
+                                           final=float(a_f[k, ch]), band=float(band[k, ch]),
+                                           window_s=float(win * dt),
                                            noise_std=float(sigma_r[ch])))
         out.append(row)
     return out
