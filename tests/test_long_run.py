@@ -64,20 +64,25 @@ def _short(text: str, duration_s: float, sim_extra: str = "") -> str:
         "start_s = 1.0\nend_s = 2.0", f"start_s = {duration_s / 2}\nend_s = {duration_s}")
 
 
-@pytest.fixture(scope="module")
-def pair(tmp_path_factory):
-    """The same scenario in memory and chunked to a file: 16-tick chunks, 64-row HDF5 chunks,
-    the summary read in 1000-row blocks (about as many chunks as a 600 s run has by default:
-    1250 kernel calls, 313 HDF5 writes)."""
+def _in_memory_and_chunked(text: str, chunk_steps: int):
+    """The scenario in memory and chunked to a file (``chunk_steps``-tick chunks, 64-row HDF5
+    chunks), both summaries read in 1000-row blocks: ``(mem, chunked, summaries)``."""
     mp = pytest.MonkeyPatch()
     mp.setattr(run_record_mod, "BUFFER_ROWS", 64)
     mp.setattr(lazy_mod, "BLOCK_ROWS", 1000)
     try:
-        mem = amblab.run(FULL, stream=False)
-        chunked = amblab.run(FULL, stream=True, chunk_steps=16)
-        yield mem, chunked, mem.summary(), chunked.summary()
+        mem = amblab.run(text, stream=False)
+        chunked = amblab.run(text, stream=True, chunk_steps=chunk_steps)
+        return mem, chunked, mem.summary(), chunked.summary()
     finally:
         mp.undo()
+
+
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory):
+    """FULL in memory and in 16-tick chunks (about as many chunks as a 600 s run has by
+    default: 1250 kernel calls, 313 HDF5 writes)."""
+    return _in_memory_and_chunked(FULL, 16)
 
 
 #: what a run measures of its own speed, not a result
@@ -159,15 +164,7 @@ def test_xu_tables_from_the_file_equal_the_run_in_memory():
     text = text.replace("duration_s = 2.0", "duration_s = 1.0").replace(
         "start_s = 1.5\nend_s = 2.0", "start_s = 0.8\nend_s = 1.0").replace(  # 1 s is enough
         '"xu2017_rc_analysis"', "")  # reads no signal (the loop's design only)
-    mp = pytest.MonkeyPatch()
-    mp.setattr(run_record_mod, "BUFFER_ROWS", 64)
-    mp.setattr(lazy_mod, "BLOCK_ROWS", 1000)
-    try:
-        mem = amblab.run(text, stream=False)
-        chunked = amblab.run(text, stream=True, chunk_steps=97)
-        a, b = mem.summary(), chunked.summary()
-    finally:
-        mp.undo()
+    _, chunked, a, b = _in_memory_and_chunked(text, 97)
     assert chunked.lazy and {"xu2017_force_db", "convergence_s",
                              "harmonic_convergence_s"} <= set(a["tables"])
     assert set(a["tables"]["xu2017_force_db"]["windows"]["after"]) >= {"fx", "fx_est"}
@@ -180,7 +177,7 @@ def test_xu_tables_from_the_file_equal_the_run_in_memory():
 def test_chunked_file_is_the_usual_results_file(pair, tmp_path):
     """Same dataset names and attributes as a file written from memory; chunked + gzip;
     xarray reads it; Results.read gives a window; from_hdf5 reads it back."""
-    mem, chunked, _, s_chunked = pair
+    mem, chunked, _, _ = pair
     write_results(mem, tmp_path / "mem", plots=False)
     files = write_results(chunked, tmp_path / "chunked", plots=False)
     with h5py.File(tmp_path / "mem" / "results.h5") as fa, h5py.File(files["results.h5"]) as fb:
@@ -207,7 +204,8 @@ def test_chunked_file_is_the_usual_results_file(pair, tmp_path):
     assert not view.lazy and view.time_s[0] == 0.0
     assert np.array_equal(view.signals["u"], mem.signals["u"][: len(view.time_s)])
     summary = json.loads((tmp_path / "chunked" / "summary.json").read_text())
-    assert summary["windows"] == json.loads(json.dumps(s_chunked["windows"]))
+    # summary.json: the summary of the file (in the default blocks)
+    assert summary["windows"] == json.loads(json.dumps(chunked.summary()["windows"]))
 
 
 def test_inputs_by_chunk_are_the_whole_run_arrays():
