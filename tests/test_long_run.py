@@ -327,3 +327,20 @@ def test_every_example_recorded_to_a_file_gives_its_summary(name, monkeypatch):
         if key in a:
             _compare(a[key], b[key], key, bad)
     assert not bad, bad[:5]
+
+
+def test_a_run_recorded_to_a_file_says_it_is_analysing():
+    """After the bar reaches 100 %, a streamed run's tables read the file by blocks (an hour
+    with a plug-in: about 90 s): the progress says so instead of standing still."""
+    import io
+
+    from amblab.progress import Progress
+
+    buf = io.StringIO()
+    p = Progress(1, "run", buf, min_seconds=0)
+    amblab.run(_short(BASE, 1.0), progress=p, stream=True)
+    p.close()
+    lines = buf.getvalue().splitlines()
+    done = next(i for i, line in enumerate(lines) if "100%" in line)
+    assert lines[0].startswith("run [compiling and certifying...]")
+    assert any(line.startswith("run [analysing...]") for line in lines[done + 1:]), lines

@@ -155,9 +155,11 @@ class Progress:
 
     # -- public --------------------------------------------------------------------------------
     def phase(self, name: str) -> None:
-        """Show a phase before any work is reported (e.g. ``"compiling"``), at once.
+        """Show a phase, at once: before any work is reported (e.g. ``"compiling"``) or
+        between runs (``"analysing"``: a long run's tables read from its file).
 
-        The line reads ``label [name...] elapsed M:SS``; the next :meth:`update` ends it.
+        The line reads ``label [name...] elapsed M:SS``; the next :meth:`update` ends it, and
+        the ETA's rate counts again from there.
 
         Parameters
         ----------
@@ -169,9 +171,11 @@ class Progress:
         self._phase = name
         self._t_work = None
         self._write_phase(newline=not self._tty)
-        if self._tty and self._ticker is None:  # keep the elapsed time moving on a terminal
-            self._ticker = threading.Thread(target=self._tick, daemon=True)
-            self._ticker.start()
+        if self._tty:  # keep the elapsed time moving on a terminal (again after an update)
+            self._stop.clear()
+            if self._ticker is None or not self._ticker.is_alive():
+                self._ticker = threading.Thread(target=self._tick, daemon=True)
+                self._ticker.start()
 
     def _write_phase(self, newline: bool) -> None:
         with self._lock:

@@ -406,7 +406,8 @@ def run(scenario: Scenario | str, *, plant=None, controller=None,
 
             def cb(d, _t, off=done):
                 progress(off + d, total)
-        results.append(_run_one(r, loop, cert, cb, stream, chunk_steps))
+        results.append(_run_one(r, loop, cert, cb, stream, chunk_steps,
+                                phase if callable(phase) else None))
         done += r.n_steps
     base = results[0]
     if len(results) > 1:
@@ -446,7 +447,8 @@ def _check_signals(scn: Scenario, loop: Loop) -> None:
 
 def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
              progress: Callable[[int, int], None] | None, stream: bool | None = None,
-             chunk_steps: int | None = None) -> Results:
+             chunk_steps: int | None = None,
+             phase: Callable[[str], None] | None = None) -> Results:
     meta: dict = {"name": scn.name, "run": scn.label, "description": scn.description,
                   "amblab": __version__, "dt_s": scn.dt_s, "duration_s": scn.duration_s,
                   "n_steps": scn.n_steps, "plant": loop.plant.name,
@@ -491,6 +493,8 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     meta["wall_ms_per_simulated_s"] = 1e3 * wall / scn.duration_s
     if rec.store is not None:
         meta["recorded_to_file"] = True
+        if phase is not None:  # the tables read the file by blocks: say so, not a still bar
+            phase("analysing")
     ser = rec.series
     windows = [Window(w.name, w.start_s, w.end_s) for w in scn.windows]
     if rec.end.stopped:  # the results up to the stop, marked (amblab.stopped); raises
