@@ -168,7 +168,9 @@ def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = F
     if stream:  # a long run: statistics by chunk, the arrays made as the run goes
         stats = src.speed_stats()
         theta = speed_m = theta_m = exo = None
-        speed = src.speed_angle(0, scn.n_steps)[0] if scn.plugins else None  # designs
+        # the plug-ins' designs read the speed profile (8 bytes per tick), made by blocks
+        speed = np.concatenate([src.speed_angle(k, min(scn.n_steps, k + (1 << 20)))[0]
+                                for k in range(0, scn.n_steps, 1 << 20)]) if scn.plugins else None
     else:
         c = src.chunk(0, scn.n_steps)
         speed, theta, speed_m, theta_m = c.speed_hz, c.theta_rad, c.speed_meas_hz, \
@@ -404,7 +406,8 @@ def run(scenario: Scenario | str, *, plant=None, controller=None,
 
             def cb(d, _t, off=done):
                 progress(off + d, total)
-        results.append(_run_one(r, loop, cert, cb, stream, chunk_steps))
+        results.append(_run_one(r, loop, cert, cb, stream, chunk_steps,
+                                phase if callable(phase) else None))
         done += r.n_steps
     base = results[0]
     if len(results) > 1:
@@ -444,7 +447,8 @@ def _check_signals(scn: Scenario, loop: Loop) -> None:
 
 def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
              progress: Callable[[int, int], None] | None, stream: bool | None = None,
-             chunk_steps: int | None = None) -> Results:
+             chunk_steps: int | None = None,
+             phase: Callable[[str], None] | None = None) -> Results:
     meta: dict = {"name": scn.name, "run": scn.label, "description": scn.description,
                   "amblab": __version__, "dt_s": scn.dt_s, "duration_s": scn.duration_s,
                   "n_steps": scn.n_steps, "plant": loop.plant.name,
@@ -489,6 +493,8 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     meta["wall_ms_per_simulated_s"] = 1e3 * wall / scn.duration_s
     if rec.store is not None:
         meta["recorded_to_file"] = True
+        if phase is not None:  # the tables read the file by blocks: say so, not a still bar
+            phase("analysing")
     ser = rec.series
     windows = [Window(w.name, w.start_s, w.end_s) for w in scn.windows]
     if rec.end.stopped:  # the results up to the stop, marked (amblab.stopped); raises
@@ -557,8 +563,8 @@ def _convergence(out: dict, loop: Loop, scn: Scenario, chans: dict) -> dict:
         for name in scn.signals:
             if name not in out:
                 continue
-            c = np.atleast_1d(convergence_time(np.asarray(out["time_s"]), np.asarray(out[name]),
-                                               t_on, window_s=window))
+            c = np.atleast_1d(convergence_time(out["time_s"], out[name], t_on,
+                                               window_s=window))  # by blocks (lazy too)
             entry[name] = {ch: (float(v) if np.isfinite(v) else None)
                            for ch, v in zip(chans[name], c, strict=True)}
         table[f"plugin{j}"] = entry
