@@ -232,3 +232,21 @@ def test_a_design_key_change_designs_again():
     d = cache.stabilizer(STABILIZERS["pid"], tab, plant, design_key("q"), DT)
     assert a[0] is b[0] and a[2] == b[2] and len({a[2], c[2], d[2]}) == 3
     assert cache.computed["stabilizer"] == 3 and cache.reused["stabilizer"] == 1
+
+
+def test_variants_of_the_same_truth_and_stabilizer_share_a_stability_report():
+    """The stability report depends on the truth, the stabilizer and the speeds only: the
+    "other noise" variant takes the base run's (one report reused), the "gain +10 %" variant
+    gets its own, and each equals the report of the same run made with an empty cache."""
+    text = SMALL.replace('type = "lqgi"', 'type = "lqgi"\nr_u = 1.0002') + VARIANTS
+    reused = DESIGN_CACHE.reused["report"]
+    res = amblab.run(load_scenario(text))
+    assert DESIGN_CACHE.reused["report"] - reused == 1
+    base, noise = res.meta["stability"], res.variants["other noise"].meta["stability"]
+    gain = res.variants["gain +10 %"].meta["stability"]
+    assert noise == base and gain != base
+    DESIGN_CACHE.clear()
+    scn = load_scenario(text)
+    for i, name in enumerate(["gain +10 %", "other noise"]):
+        assert amblab.run(scn.variants[i]).meta["stability"] == \
+            res.variants[name].meta["stability"], name

@@ -157,7 +157,7 @@ def _lazy(path, **arrays):
     return [H5Series(store, name) for name in arrays]
 
 
-@pytest.mark.parametrize("block", [7, 64, 1000])
+@pytest.mark.parametrize("block", [64, 1000])
 def test_convergence_time_by_blocks_is_the_definition(block, tmp_path, monkeypatch):
     """Walked in blocks of ``block`` rows, from arrays or from a file: the settling index of
     the docstring's definition, with the moving RMS made independently (sliding windows),

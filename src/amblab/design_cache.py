@@ -11,7 +11,10 @@ runner asks :data:`DESIGN_CACHE` for them:
   the statistics of the speed profile a design reads (first, mean, min, max, min and max of
   ``|speed|``: the design speeds' defaults and the range its checks cover).
 
-A plug-in builder is run once against a recording builder; later runs with the same key
+A loop's stability report (:func:`amblab.loop_checks.loop_report`) is keyed on the
+truth's ``[plant]``, the stabilizer's key and the speeds it is judged at: variants that change
+only plug-ins, disturbances or the measurement share one. A plug-in builder is run once
+against a recording builder; later runs with the same key
 replay the recorded :class:`~amblab.sim.program.LoopBuilder` calls (the same blocks, from the
 same coefficient arrays) and get a copy of its reports. A design that fails
 (:class:`~amblab.errors.UnstableDesignError`) is cached as a failure. The cache is per
@@ -137,20 +140,21 @@ class DesignCache:
     Attributes
     ----------
     computed, reused : dict
-        ``{"stabilizer": n, "plugin": n}``: designs computed / taken from the cache.
+        ``{"stabilizer": n, "plugin": n, "report": n}``: designs (and stability reports)
+        computed / taken from the cache.
     """
 
     def __init__(self, max_entries: int = 64) -> None:
         self.max_entries = int(max_entries)
         self._store: OrderedDict[str, tuple] = OrderedDict()
-        self.computed = {"stabilizer": 0, "plugin": 0}
-        self.reused = {"stabilizer": 0, "plugin": 0}
+        self.computed = {"stabilizer": 0, "plugin": 0, "report": 0}
+        self.reused = {"stabilizer": 0, "plugin": 0, "report": 0}
 
     def clear(self) -> None:
         """Forget every design and reset the counters."""
         self._store.clear()
-        self.computed = {"stabilizer": 0, "plugin": 0}
-        self.reused = {"stabilizer": 0, "plugin": 0}
+        self.computed = {"stabilizer": 0, "plugin": 0, "report": 0}
+        self.reused = {"stabilizer": 0, "plugin": 0, "report": 0}
 
     def __len__(self) -> int:
         return len(self._store)
@@ -214,6 +218,17 @@ class DesignCache:
             raise
         self._put(key, "stabilizer", (design, c1, keep))
         return design, c1, key
+
+    def report(self, fn: Callable[[], Any], *key_parts: Any) -> Any:
+        """``fn()`` once per ``key_parts`` (a loop's stability report: the truth, the
+        stabilizer's key and the speeds it is judged at), a deep copy each time."""
+        keep: list = []
+        key = design_key("report", *key_parts, keep=keep)
+        hit = self._get(key, "report")
+        if hit is None:
+            hit = (fn(), keep)
+            self._put(key, "report", hit)
+        return copy.deepcopy(hit[0])
 
     def plugin(self, fn: Callable, builder, table: dict, field: str, ctx,
                key_parts: tuple) -> tuple[str, str]:

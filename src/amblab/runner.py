@@ -162,7 +162,10 @@ def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = F
     stability = None
     if stability_report or scn.max_zone is not None:
         with design_errors("stabilizer", scn.stabilizer):  # e.g. gains that overflow the loop
-            stability = loop_report(plant, c1_at or (lambda _s: c1), coarse, c1_at is not None)
+            # the same truth, stabilizer and speeds (e.g. variants of plug-ins): one report
+            stability = DESIGN_CACHE.report(
+                lambda: loop_report(plant, c1_at or (lambda _s: c1), coarse, c1_at is not None),
+                scn.plant, stab_key, coarse, c1_at is not None)
         check_zone(stability, scn.max_zone, scn.label)
     src = RunInputs(scn, plant)
     if stream:  # a long run: statistics by chunk, the arrays made as the run goes
