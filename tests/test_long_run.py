@@ -330,8 +330,8 @@ def test_every_example_recorded_to_a_file_gives_its_summary(name, monkeypatch):
 
 
 def test_a_run_recorded_to_a_file_says_it_is_analysing():
-    """After the bar reaches 100 %, a streamed run's tables read the file by blocks (an hour
-    with a plug-in: about 90 s): the progress says so instead of standing still."""
+    """After the bar reaches 100 %, a streamed run's tables read the file by blocks (with a
+    plug-in: 16.7 s after 600 s simulated): the progress says so instead of standing still."""
     import io
 
     from amblab.progress import Progress
