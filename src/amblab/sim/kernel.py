@@ -175,9 +175,10 @@ def kernel_source() -> str:
     return _TEMPLATE.format(output=_dispatch("output"), update=_dispatch("update"))
 
 
-def _source_tag() -> int:
-    """Hash of the generated source and every module it comes from (in numba's cache key)."""
-    h = hashlib.sha256(kernel_source().encode())
+def _source_tag(source: str) -> int:
+    """Hash of the generated ``source`` and every module it comes from (in numba's cache
+    key)."""
+    h = hashlib.sha256(source.encode())
     here = Path(__file__).parent
     for f in [Path(__file__), here / "_splice.py", here / "_partial.py", here / "signals.py",
               *sorted((here / "blocks").glob("*.py"))]:
@@ -192,8 +193,9 @@ def _compile():
           "SIG_THETA_MEAS": SIG_THETA_MEAS, "__name__": __name__}
     # compiled under this file's name: numba's cache lives beside it, keyed by its stamp and
     # by the closure's tag (the hash of the generated source and of the block modules)
-    exec(compile(kernel_source(), __file__, "exec"), ns)  # noqa: S102
-    fn = ns["_make"](_source_tag())
+    source = kernel_source()  # generated once (about 1 s of AST splicing)
+    exec(compile(source, __file__, "exec"), ns)  # noqa: S102
+    fn = ns["_make"](_source_tag(source))
     return nb.njit(cache=True, error_model="numpy")(fn)
 
 
