@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import ConfigError, SignalError
-from .series import block_rows, blocks, length, rows, searchsorted, take
+from .series import block_rows, first_beyond, length, rows, searchsorted
 
 __all__ = ["harmonic_track", "harmonic_convergence_time", "HarmonicConvergence",
            "harmonic_convergence_table"]
@@ -221,16 +221,17 @@ def _sums_at(th, x, orders, start: int, nb: int, h: int, at: list[int]) -> list[
     return [found[a] for a in at]
 
 
-def _tracks(th, x, orders, start: int, nb: int, h: int, plans: dict) -> dict:
+def _tracks(th, x, orders, start: int, nb: int, h: int, a_f: np.ndarray, band: np.ndarray,
+            plans: dict) -> dict:
     """Last window outside its band of each tracked (order, channel), one walk of the stretch.
 
-    ``plans``: ``q`` (window in blocks) -> ``(j0, a_f, band, sel)``: window starts [blocks],
-    the final amplitudes and bands ``(orders, channels)`` and which of them use this window.
-    Returns ``q`` -> ``(orders, channels)`` index into ``j0`` of the last window whose
-    amplitude ``|C|`` is outside ``|C - a_f| <= band`` (NaN counts as outside; -1: none).
-    Memory: one part and the prefix sums of the last ``q`` blocks.
+    ``a_f``, ``band``: the final amplitudes and the bands ``(orders, channels)``; ``plans``:
+    ``q`` (window in blocks) -> ``(j0, sel)``, the window starts [blocks] and which (order,
+    channel) use this window. Returns ``q`` -> ``(orders, channels)`` index into ``j0`` of
+    the last window whose amplitude ``|C|`` is outside ``|C - a_f| <= band`` (NaN counts as
+    outside; -1: none). Memory: one part and the prefix sums of the last ``q`` blocks.
     """
-    last = {q: np.full(plan[1].shape, -1, np.int64) for q, plan in plans.items()}
+    last = {q: np.full(a_f.shape, -1, np.int64) for q in plans}
     done = dict.fromkeys(plans, 0)  # windows of each plan fitted so far
     buf = None  # (first block count held, G, B, S)
     for j, g, b, s in _prefix_parts(th, x, orders, start, nb, h):
@@ -240,7 +241,7 @@ def _tracks(th, x, orders, start: int, nb: int, h: int, plans: dict) -> dict:
             buf = (buf[0], *(np.concatenate([old, new[1:]]) for old, new in
                               zip(buf[1:], (g, b, s), strict=True)))
         lo, hi = buf[0], buf[0] + buf[1].shape[0] - 1  # prefix counts lo .. hi held
-        for q, (j0, a_f, band, sel) in plans.items():
+        for q, (j0, sel) in plans.items():
             n_ready = int(np.searchsorted(j0, hi - q, side="right"))
             if n_ready > done[q]:
                 idx = j0[done[q]:n_ready]
@@ -355,7 +356,7 @@ def harmonic_convergence_time(t_s: ArrayLike, x: ArrayLike, theta_rad: ArrayLike
             raise SignalError("x or theta_rad contains NaN or inf")
         top = np.max(np.abs(xb), axis=0)
         scale = top if scale is None else np.maximum(scale, top)
-    t_first, t_last = float(rows(t_s, 0, 1)[0]), float(rows(t_s, m - 1, m)[0])
+    t_first, t_last = float(t_s[0]), float(t_s[m - 1])
     dt = (t_last - t_first) / (m - 1)
     targets = np.atleast_1d(np.asarray(orders, float))
     fit = list(targets) + [o for o in np.atleast_1d(np.asarray(
@@ -402,8 +403,8 @@ def harmonic_convergence_time(t_s: ArrayLike, x: ArrayLike, theta_rad: ArrayLike
     plans = {}
     for m_ in sorted(set(mult.ravel().tolist())):
         q = m_ * q1
-        plans[q] = (np.arange(0, nb - q + 1, max(1, q // 64)), a_f, band, mult == m_)
-    last = _tracks(ths, xs, fit, i_on, nb, h0, plans)
+        plans[q] = (np.arange(0, nb - q + 1, max(1, q // 64)), mult == m_)
+    last = _tracks(ths, xs, fit, i_on, nb, h0, a_f, band, plans)
     out: list[list[HarmonicConvergence]] = []
     for k in range(n_t):
         row = []
@@ -415,7 +416,7 @@ def harmonic_convergence_time(t_s: ArrayLike, x: ArrayLike, theta_rad: ArrayLike
             if first >= len(j0) - 1:  # in the band for good only at the last window
                 time = math.inf
             else:
-                tc = take(t_s, [i_on + int(j0[first]) * h0])[0] + 0.5 * (win - 1) * dt
+                tc = t_s[i_on + int(j0[first]) * h0] + 0.5 * (win - 1) * dt
                 time = float(tc - t_on_s)
             row.append(HarmonicConvergence(time_s=time, initial=float(a_i[k, ch]),
                                            final=float(a_f[k, ch]), band=float(band[k, ch]),
@@ -457,7 +458,7 @@ def harmonic_convergence_table(t_s: np.ndarray, signals: dict[str, np.ndarray],
         sp = float(speed_hz[k_on])
         if abs(sp) <= 0:
             continue
-        k_off = _first_off_speed(speed_hz, k_on, sp)
+        k_off = first_beyond(speed_hz, k_on, sp, 0.01 * abs(sp))  # leaves the speed by 1 %
         t_end = float(t_s[k_off - 1]) if k_off is not None else None
         targets = _targets(plugin_tables[j], orders)
         entry: dict = {"on_s": float(t_on), "orders": targets, "t_end_s": t_end,
@@ -488,12 +489,3 @@ def harmonic_convergence_table(t_s: np.ndarray, signals: dict[str, np.ndarray],
         table[f"plugin{j}"] = entry
     return table
 
-
-def _first_off_speed(speed_hz, k_on: int, sp: float) -> int | None:
-    """First sample from ``k_on`` where the speed leaves ``sp`` by more than 1 %, block by
-    block (None if it never does)."""
-    for a, blk in blocks(speed_hz, k_on, length(speed_hz)):
-        off = np.flatnonzero(np.abs(blk - sp) > 0.01 * abs(sp))
-        if off.size:
-            return a + int(off[0])
-    return None

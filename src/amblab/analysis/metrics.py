@@ -184,7 +184,7 @@ def convergence_time(t_s: ArrayLike, x: ArrayLike, t_on_s: float, *, window_s: f
             raise ConfigError(name, val, "a finite number")
     if not 0 < tol < 1:
         raise ConfigError("tol", tol, "a fraction 0 < tol < 1")
-    t_first, t_last = float(rows(t_s, 0, 1)[0]), float(rows(t_s, m - 1, m)[0])
+    t_first, t_last = float(t_s[0]), float(t_s[m - 1])
     dt = (t_last - t_first) / (m - 1)
     size = block_rows()
     for a in range(0, m - 1, size):  # blocks overlapping by one sample
@@ -223,8 +223,7 @@ def convergence_time(t_s: ArrayLike, x: ArrayLike, t_on_s: float, *, window_s: f
         j = j1
     # the first window end from which r stays in the band: i_s = (last outside) + w
     i_s = np.where(last_out < 0, i_on, last_out + w)
-    res = np.array([np.inf if k >= m - w else float(rows(t_s, k, k + 1)[0]) - t_on_s
-                    for k in i_s])
+    res = np.array([np.inf if k >= m - w else float(t_s[int(k)]) - t_on_s for k in i_s])
     return float(res[0]) if len(x_shape) == 1 else res
 
 

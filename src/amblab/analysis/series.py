@@ -15,7 +15,8 @@ import numpy as np
 from .. import results_lazy
 from ..results_lazy import is_lazy, searchsorted
 
-__all__ = ["block_rows", "rows", "blocks", "take", "searchsorted", "length", "is_lazy"]
+__all__ = ["block_rows", "rows", "blocks", "first_beyond", "last_beyond", "searchsorted",
+           "length", "is_lazy"]
 
 
 def block_rows() -> int:
@@ -42,17 +43,24 @@ def blocks(x, a: int, b: int, size: int | None = None
         yield s, rows(x, s, min(b, s + size))
 
 
-def take(x, index: np.ndarray) -> np.ndarray:
-    """``x[index]`` for increasing integer indices, read block by block from a lazy series."""
-    index = np.asarray(index, dtype=np.int64)
-    if not is_lazy(x):
-        return np.asarray(x, dtype=float)[index]
-    out = np.empty((index.size, *x.shape[1:]))
-    if index.size == 0:
-        return out
-    pos = 0
-    for s, blk in blocks(x, int(index[0]), int(index[-1]) + 1):
-        stop = int(np.searchsorted(index, s + blk.shape[0], side="left"))
-        out[pos:stop] = blk[index[pos:stop] - s]
-        pos = stop
-    return out
+def first_beyond(x, start: int, value: float, tol: float) -> int | None:
+    """First index ``i >= start`` with ``|x[i] - value| > tol``, block by block (None if
+    there is none)."""
+    for a, blk in blocks(x, start, length(x)):
+        off = np.flatnonzero(np.abs(blk - value) > tol)
+        if off.size:
+            return a + int(off[0])
+    return None
+
+
+def last_beyond(x, stop: int, value: float, tol: float) -> int | None:
+    """Last index ``i < stop`` with ``|x[i] - value| > tol``, block by block backwards
+    (None if there is none)."""
+    size, b = block_rows(), stop
+    while b > 0:
+        a = max(0, b - size)
+        off = np.flatnonzero(np.abs(rows(x, a, b) - value) > tol)
+        if off.size:
+            return a + int(off[-1])
+        b = a
+    return None

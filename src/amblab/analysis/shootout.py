@@ -37,7 +37,7 @@ import numpy as np
 
 from ..errors import ConfigError, SignalError
 from .convergence import harmonic_convergence_time
-from .series import block_rows, blocks, is_lazy, length, rows, searchsorted
+from .series import first_beyond, is_lazy, last_beyond, length, rows, searchsorted
 from .streaming import mean_blocks
 from .tables import TABLE_FIGURES, TABLES
 
@@ -145,22 +145,9 @@ def _stretch(results, w) -> tuple[float, float] | None:
 def _speed_run(sp, i0: int, i1: int, s0: float, tol: float) -> tuple[int, int]:
     """First and last sample of the run of speeds within ``tol`` of ``s0`` around
     ``i0 .. i1``, read block by block (a lazy series: from its file)."""
-    n = length(sp)
-    start, a = 0, i0
-    while a > 0:  # backwards from i0
-        lo = max(0, a - block_rows())
-        off = np.flatnonzero(np.abs(rows(sp, lo, a) - s0) > tol)
-        if off.size:
-            start = lo + int(off[-1]) + 1
-            break
-        a = lo
-    end = n - 1
-    for b, blk in blocks(sp, i1 + 1, n):  # forwards from i1
-        off = np.flatnonzero(np.abs(blk - s0) > tol)
-        if off.size:
-            end = b + int(off[0]) - 1
-            break
-    return start, end
+    before, after = last_beyond(sp, i0, s0, tol), first_beyond(sp, i1 + 1, s0, tol)
+    return (0 if before is None else before + 1,
+            length(sp) - 1 if after is None else after - 1)
 
 
 def _convergence(results, w, orders) -> float | None:
