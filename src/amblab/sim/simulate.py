@@ -140,6 +140,34 @@ def _series(name: str, x, n: int, default: float | np.ndarray | None) -> np.ndar
     return np.ascontiguousarray(arr)
 
 
+def _exo_rows(prog: Program, exo: Mapping[str, np.ndarray], k0: int, n: int) -> np.ndarray:
+    """The exogenous signals of ticks ``k0 .. k0 + n - 1`` side by side ``(n, width)``, in
+    the program's order, each checked (present, shape ``(n, width)``, finite)."""
+    cols = []
+    for name in prog.exogenous:
+        w = prog.width(name)
+        if name not in exo:
+            raise ConfigError(f"exo.{name}", None, f"an array of shape ({n}, {w})")
+        arr = np.asarray(exo[name], float)
+        if arr.ndim == 1 and w == 1:
+            arr = arr[:, None]
+        if arr.shape != (n, w):
+            raise ConfigError(f"exo.{name}", arr.shape, f"shape ({n}, {w})")
+        if not np.all(np.isfinite(arr)):
+            bad = np.argwhere(~np.isfinite(arr))[0]
+            raise SignalError(f"exogenous signal {name!r} channel {int(bad[1])} is not finite "
+                              f"at sample {k0 + int(bad[0])} "
+                              f"(t = {k0 * prog.dt + bad[0] * prog.dt:.6g} s)")
+        cols.append(arr)
+    return np.ascontiguousarray(np.hstack(cols)) if cols else np.zeros((n, 0))
+
+
+def _exo_index(prog: Program) -> np.ndarray:
+    """Signal indices of the exogenous signals' channels, in the order of :func:`_exo_rows`."""
+    return (np.concatenate([prog.index(nm) for nm in prog.exogenous]).astype(np.int64)
+            if prog.exogenous else np.zeros(0, np.int64))
+
+
 def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | None = None,
              speed_hz=None, theta_rad=None, speed_meas_hz=None, theta_meas_rad=None,
              record: Sequence[str] | None = None, state: SimState | None = None,
@@ -197,24 +225,8 @@ def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | Non
     unknown = set(exo) - set(prog.exogenous)
     if unknown:
         raise ConfigError("exo", sorted(unknown), f"exogenous signals among {prog.exogenous}")
-    cols, idx = [], []
-    for name in prog.exogenous:
-        w = prog.width(name)
-        if name not in exo:
-            raise ConfigError(f"exo.{name}", None, f"an array of shape ({n_steps}, {w})")
-        arr = np.asarray(exo[name], float)
-        if arr.ndim == 1 and w == 1:
-            arr = arr[:, None]
-        if arr.shape != (n_steps, w):
-            raise ConfigError(f"exo.{name}", arr.shape, f"shape ({n_steps}, {w})")
-        if not np.all(np.isfinite(arr)):
-            bad = np.argwhere(~np.isfinite(arr))[0]
-            raise SignalError(f"exogenous signal {name!r} channel {int(bad[1])} is not finite "
-                              f"at sample {int(bad[0])} (t = {bad[0] * prog.dt:.6g} s)")
-        cols.append(arr)
-        idx.append(prog.index(name))
-    exo_arr = np.ascontiguousarray(np.hstack(cols)) if cols else np.zeros((n_steps, 0))
-    exo_idx = np.concatenate(idx).astype(np.int64) if idx else np.zeros(0, np.int64)
+    exo_arr = _exo_rows(prog, exo, 0, n_steps)
+    exo_idx = _exo_index(prog)
     speed = _series("speed_hz", speed_hz, n_steps, 0.0)
     theta = _series("theta_rad", theta_rad, n_steps, 0.0)
     speed_m = _series("speed_meas_hz", speed_meas_hz, n_steps, speed)
@@ -368,9 +380,7 @@ def simulate_chunks(prog: Program, n_steps: int, source: Callable[[int, int], Ch
     n_steps = int(n_steps)
     if n_steps < 1:
         raise ConfigError("n_steps", n_steps, "an integer >= 1")
-    widths = [prog.width(name) for name in prog.exogenous]
-    exo_idx = (np.concatenate([prog.index(nm) for nm in prog.exogenous]).astype(np.int64)
-               if prog.exogenous else np.zeros(0, np.int64))
+    exo_idx = _exo_index(prog)
     rec_slices, rec_idx_arr = _record_layout(prog, record)
     if chunk_steps is None:
         chunk_steps = max(1, int(0.5 / prog.dt))
@@ -380,23 +390,7 @@ def simulate_chunks(prog: Program, n_steps: int, source: Callable[[int, int], Ch
     def fetch(k0, k1):
         c = source(k0, k1)
         n = k1 - k0
-        t0 = k0 * prog.dt
-        cols = []
-        for name, w in zip(prog.exogenous, widths, strict=True):
-            if name not in c.exo:
-                raise ConfigError(f"exo.{name}", None, f"an array of shape ({n}, {w})")
-            arr = np.asarray(c.exo[name], float)
-            if arr.ndim == 1 and w == 1:
-                arr = arr[:, None]
-            if arr.shape != (n, w):
-                raise ConfigError(f"exo.{name}", arr.shape, f"shape ({n}, {w})")
-            if not np.all(np.isfinite(arr)):
-                bad = np.argwhere(~np.isfinite(arr))[0]
-                raise SignalError(f"exogenous signal {name!r} channel {int(bad[1])} is not "
-                                  f"finite at sample {k0 + int(bad[0])} "
-                                  f"(t = {t0 + bad[0] * prog.dt:.6g} s)")
-            cols.append(arr)
-        exo_arr = np.ascontiguousarray(np.hstack(cols)) if cols else np.zeros((n, 0))
+        exo_arr = _exo_rows(prog, c.exo, k0, n)
         sp = _series("speed_hz", c.speed_hz, n, 0.0)
         th = _series("theta_rad", c.theta_rad, n, 0.0)
         return (exo_arr, sp, th, _series("speed_meas_hz", c.speed_meas_hz, n, sp),
