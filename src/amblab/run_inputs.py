@@ -22,6 +22,7 @@ So a long run needs memory for one chunk, not for the run.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -117,6 +118,12 @@ class RunInputs:
         tau, j = prof._segment(t)
         return prof._speed_at(tau, j), prof._angle_at(tau, j)
 
+    def speed_blocks(self, block: int = 1 << 20) -> Iterator[tuple[int, np.ndarray]]:
+        """``(k0, speed [Hz])`` over the run in blocks of ``block`` ticks (no whole-run
+        array; elementwise the same numbers as :meth:`speed_angle` of the whole run)."""
+        for k0 in range(0, self.n, block):
+            yield k0, self.speed_angle(k0, min(self.n, k0 + block))[0]
+
     def speed_stats(self, block: int = 1 << 20) -> SpeedStats:
         """Speed statistics over the run, in blocks of ``block`` ticks (no whole-run array).
 
@@ -125,8 +132,7 @@ class RunInputs:
         """
         acc = [0.0, np.inf, -np.inf, np.inf, -np.inf]
         first = last = None
-        for k0 in range(0, self.n, block):
-            s, _ = self.speed_angle(k0, min(self.n, k0 + block))
+        for _, s in self.speed_blocks(block):
             first = float(s[0]) if first is None else first
             last = float(s[-1])
             a = np.abs(s)

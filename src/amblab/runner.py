@@ -172,8 +172,8 @@ def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = F
         stats = src.speed_stats()
         theta = speed_m = theta_m = exo = None
         # the plug-ins' designs read the speed profile (8 bytes per tick), made by blocks
-        speed = np.concatenate([src.speed_angle(k, min(scn.n_steps, k + (1 << 20)))[0]
-                                for k in range(0, scn.n_steps, 1 << 20)]) if scn.plugins else None
+        speed = (np.concatenate([s for _, s in src.speed_blocks()]) if scn.plugins
+                 else None)
     else:
         c = src.chunk(0, scn.n_steps)
         speed, theta, speed_m, theta_m = c.speed_hz, c.theta_rad, c.speed_meas_hz, \
