@@ -408,3 +408,20 @@ def test_si_scale():
     assert plots.si_scale(0.0, "m") == (1.0, "m")
     assert plots.si_scale(3.0, "V") == (1.0, "V")
     assert plots.si_scale(0.02, "V") == (1e3, "mV")
+
+
+def test_check_finite_names_the_injected_samples_in_memory_and_from_a_file(tmp_path):
+    """NaN in channel 'b' at 0.07 s (5 samples) and inf in channel 'a' at 0.09 s: the first
+    channel with any is named, with its count and first time, the same from the file."""
+    t = np.arange(2000) * 1e-4
+    th = 2 * np.pi * 50 * t
+    y = np.c_[np.cos(th), np.sin(th)]
+    y[700:705, 1] = np.nan
+    y[900, 0] = np.inf
+    res = Results(t, {"y": y}, {"y": ["a", "b"]}, {"y": ["m", "m"]}, np.full_like(t, 50.0), th)
+    res.to_hdf5(tmp_path / "r.h5")
+    lazy = Results.from_hdf5(tmp_path / "r.h5", lazy=True)
+    for r in (res, lazy):
+        msg = r"channel 'a' has 1 non-finite values .* t = 0\.09 s"
+        with pytest.raises(SignalError, match=msg):
+            r.check_finite()

@@ -217,29 +217,11 @@ class Results:
 
         The message names the signal, the channel, how many values and the first time [s].
         """
-        if self.lazy:  # the file read block by block
-            from .analysis.streaming import check_finite_blocks
+        from .analysis.streaming import check_finite_blocks
 
-            return check_finite_blocks(self)
-        self._validate()
-        for name, arr in self.signals.items():
-            bad = ~np.isfinite(arr)
-            if bad.any():
-                col = int(np.argmax(bad.any(axis=0)))
-                k = int(np.argmax(bad[:, col]))
-                raise SignalError(
-                    f"signal '{name}' channel '{self.channels[name][col]}' has "
-                    f"{int(bad[:, col].sum())} non-finite values (NaN/inf), the first at "
-                    f"t = {self.time_s[k]:.6g} s: the run diverged or the recording is corrupt"
-                )
-        for attr in ("speed_hz", "theta_rad"):
-            bad = ~np.isfinite(getattr(self, attr))
-            if bad.any():
-                k = int(np.argmax(bad))
-                raise SignalError(
-                    f"{attr} has {int(bad.sum())} non-finite values (NaN/inf), the first at "
-                    f"t = {self.time_s[k]:.6g} s"
-                )
+        if not self.lazy:  # a file amblab wrote was checked as it was written
+            self._validate()
+        check_finite_blocks(self)  # by blocks, arrays or the file
 
     @property
     def lazy(self) -> bool:

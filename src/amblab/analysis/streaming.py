@@ -14,7 +14,7 @@ It accumulates:
   1.4), so squaring it costs nothing measurable: the same refusal (condition number of ``M``
   above 1e3, i.e. of ``M^T M`` above 1e6) and the estimates of ``numpy.linalg.lstsq`` to
   rounding (tests/test_long_run.py);
-- the check for NaN/inf (the same message as :meth:`Results.check_finite`).
+- the check for NaN/inf of :meth:`Results.check_finite`.
 
 Memory: one block per signal, whatever the window's length.
 """
@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import SignalError
 from .harmonics import _MAX_CONDITION, _SAMPLES_PER_PARAMETER, _TWO_PI, _check_orders
-from .series import blocks, rows
+from .series import blocks, length, rows
 
 __all__ = ["window_stats", "mean_blocks", "check_finite_blocks", "harmonics_blocks"]
 
@@ -110,11 +110,11 @@ def window_stats(res, name: str, span: slice, reason: str | None):
 
 
 def check_finite_blocks(res) -> None:
-    """:meth:`Results.check_finite` of a lazy Results, block by block (the same message)."""
+    """:meth:`Results.check_finite`, block by block (arrays, or a lazy Results' file)."""
     for name, series in res.signals.items():
         counts = np.zeros(series.shape[1], np.int64)
         first = np.full(series.shape[1], -1, np.int64)
-        for a, x in series.blocks():
+        for a, x in blocks(series, 0, length(series)):
             bad = ~np.isfinite(x)
             if bad.any():
                 cols = bad.any(axis=0)
@@ -130,7 +130,7 @@ def check_finite_blocks(res) -> None:
                 "recording is corrupt")
     for attr in ("speed_hz", "theta_rad"):
         count, first = 0, None
-        for a, x in getattr(res, attr).blocks():
+        for a, x in blocks(getattr(res, attr), 0, length(getattr(res, attr))):
             bad = ~np.isfinite(x)
             if bad.any():
                 first = a + int(np.argmax(bad)) if first is None else first
