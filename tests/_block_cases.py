@@ -288,7 +288,8 @@ def _nl_rotor(inductance_gap: bool):
 
     rot = DropRotor(m_kg=2.0, it_kg_m2=0.01, ip_kg_m2=0.005, z_a_m=0.1, z_b_m=-0.12,
                     actuator=Actuator(gap_m=5e-4, bias_a=0.5, k_mag_n_m2_a2=2e-6, f_sat_n=40.0,
-                                      inductance_gap=inductance_gap),
+                                      inductance_gap=inductance_gap,
+                                      eddy_tau_s=2e-4 if inductance_gap else 0.0),
                     backup=BackupBearing(clearance_m=2.5e-4, k_c=1e7, d_c=500.0, mu=0.2,
                                          j_race_kg_m2=1e-5, race_visc_n_m_s=1e-4,
                                          race_coulomb_n_m=1e-3),
@@ -307,7 +308,8 @@ def nl_rotor():
 
 
 def nl_rotor_gap():
-    """The same rotor with gap-dependent inductances (their motional EMF, linearized too)."""
+    """The same rotor with gap-dependent inductances (their motional EMF, linearized too)
+    and an eddy-current lag of the fluxes (0.2 ms; the lag in the linearized block too)."""
     return _nl_rotor(True)
 
 

@@ -57,6 +57,9 @@ class Actuator:
     inductance_gap : bool
         Each magnet's inductance ``L(g) = L0 g0 / g`` with its motional EMF (``coil_l_h``
         is ``L0``, at the nominal gap); False: constant.
+    eddy_tau_s : float
+        Time constant of the eddy-current lag of each magnet's flux behind its coil current
+        [s] (0: none; :mod:`amblab.sim.blocks.nl_rotor`).
     """
 
     gap_m: float
@@ -68,6 +71,7 @@ class Actuator:
     amp_ka_v_a: float = 100.0
     amp_v_max: float = 100.0
     inductance_gap: bool = False
+    eddy_tau_s: float = 0.0
 
     @classmethod
     def from_stiffness(cls, k_i_n_per_a: float, k_x_n_per_m: float, gap_m: float,
@@ -203,7 +207,7 @@ class DropRotor:
                     unbalance_b_kg_m=self.unbalance_kg_m[1],
                     unbalance_b_phase_rad=self.unbalance_b_phase_rad,
                     unbalance_a_phase_rad=self.unbalance_a_phase_rad,
-                    inductance_gap=int(bool(a.inductance_gap)))
+                    inductance_gap=int(bool(a.inductance_gap)), eddy_tau_s=a.eddy_tau_s)
 
     def plane_mass_kg(self, plane: int = 0) -> float:
         """The rotor mass a plane carries statically [kg] (lever rule)."""
@@ -313,6 +317,7 @@ class ContactModel:
                              "saturation_force_n": a.f_sat_n, "coil_l_h": a.coil_l_h,
                              "coil_r_ohm": a.coil_r_ohm, "amp_gain_v_per_a": a.amp_ka_v_a,
                              "inductance": "gap" if a.inductance_gap else "constant",
+                             "eddy_time_constant_s": a.eddy_tau_s,
                              "amp_voltage_v": a.amp_v_max},
                 "backup_bearing": {"clearance_m": c.clearance_m, "contact": c.law,
                                    "stiffness": c.k_c, "damping": c.d_c, "friction": c.mu,
@@ -377,7 +382,8 @@ def contact_model(plant, actuator: dict | None = None, backup: dict | None = Non
     a = Actuator(gap_m=gap, bias_a=i0, k_mag_n_m2_a2=kmag, f_sat_n=fsat, coil_l_h=coil_l,
                  coil_r_ohm=coil_r, amp_ka_v_a=ka,
                  amp_v_max=act.get("amp_voltage_v", ra.amp_v_max),
-                 inductance_gap=act.get("inductance", "constant") == "gap")
+                 inductance_gap=act.get("inductance", "constant") == "gap",
+                 eddy_tau_s=act.get("eddy_time_constant_s", 0.0))
     cb = bb.get("clearance_m", 0.5 * gap)
     if not cb < gap:
         raise _bad("backup_bearing.clearance_m", cb,

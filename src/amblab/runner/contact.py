@@ -112,6 +112,12 @@ def contact_plan(scn, plant) -> ContactPlan:
     p = plant.rigid_rotor
     uab, keep = _unbalance(scn, plant, (p.l_m_m, -p.l_m_m))
     model = contact_model(plant, scn.actuator, scn.backup_bearing, unbalance=uab)
+    tau = model.rotor.actuator.eddy_tau_s
+    h = scn.dt_s / scn.substeps
+    if 0.0 < tau < h:   # RK4 resolves the lag only over a few substeps
+        raise ScenarioError("actuator.eddy_time_constant_s", tau,
+                            f"0 (no eddy-current lag) or at least one RK4 substep, "
+                            f"simulation.dt_s / substeps = {h:.3g} s")
     t_pow = min((e.t_s for e in scn.events if e.type == "power_loss"), default=math.inf)
     dt = scn.dt_s
     w = model.weight_current_a

@@ -20,6 +20,8 @@ values::
                                #   default 4 x the bias force)
     inductance = "constant"    # | "gap": L(g) = L0 g0 / g per magnet, with its motional
                                #   EMF (coil_l_h is L0)
+    eddy_time_constant_s = 0   # first-order lag of each magnet's flux (and force) behind
+                               #   its coil current [s] (0: none; >= one RK4 substep)
 
     [backup_bearing]
     clearance_m = 2e-4         # radial clearance c_b [m] (< gap_m)
@@ -54,7 +56,8 @@ __all__ = ["contact_tables", "ACTUATOR_KEYS", "BACKUP_KEYS"]
 #: key -> (lower bound, open) of the [actuator] table (all [SI] numbers)
 ACTUATOR_KEYS = {"gap_m": (0.0, True), "bias_a": (0.0, True), "coil_l_h": (0.0, True),
                  "coil_r_ohm": (0.0, False), "amp_voltage_v": (0.0, True),
-                 "amp_gain_v_per_a": (0.0, False), "saturation_force_n": (0.0, False)}
+                 "amp_gain_v_per_a": (0.0, False), "saturation_force_n": (0.0, False),
+                 "eddy_time_constant_s": (0.0, False)}
 BACKUP_KEYS = {"clearance_m": (0.0, True), "stiffness": (0.0, True),
                "damping_ratio": (0.0, False), "damping": (0.0, False),
                "friction": (0.0, False), "friction_velocity_m_s": (0.0, True),

@@ -17,7 +17,7 @@ int j, ps, stg, pl, ax, last, npass, ns, powered, freesp, nsd, redo, loc, fresh,
 int refine, wp;
 amb_real h, hh, rest, ta, tb, gta, gtb, th;
 amb_real m, it, ipol, kmag, g0, ib, fsat, coil_l, coil_r, ka, vmax, cb, kc, dc;
-amb_real law, mu, veps, rr, jr, kil, kxl, grav, err, lgap;
+amb_real law, mu, veps, rr, jr, kil, kxl, grav, err, lgap, tau;
 {inputs}
 powered = act == 0 || U[4] >= 0.5;
 freesp = act == 1 && P[{P_SF}] > 0.5;
@@ -31,6 +31,7 @@ mu = P[{P_MU}]; veps = P[{P_VE}]; rr = P[{P_RR}]; jr = P[{P_JR}]; kil = P[{P_KI}
 kxl = P[{P_KX}];
 grav = act == 1 ? P[{P_G}] : 0.0;
 lgap = P[{P_LG}];
+tau = P[{P_ED}];
 for (j = 0; j < 6; j++) AUX[j] = 0.0;
 for (ps = 0; ps < npass; ps++) {{
     ns = ps == 0 ? nsub : nsub / 2;
@@ -87,12 +88,24 @@ for (ps = 0; ps < npass; ps++) {{
                     int kk = 8 + 4 * pl + 2 * ax;
                     amb_real cp = XS[kk], cm = XS[kk + 1], icmd = U[2 * pl + ax];
                     amb_real f, dcp, dcm;
+                    int ke = {X_ED} + 4 * pl + 2 * ax;
                     if (act == 1) {{
                         amb_real ipl = ib + cp, imi = ib + cm;
                         amb_real gp = fmax(g0 - s, 0.05 * g0), gm = fmax(g0 + s, 0.05 * g0);
                         amb_real fpl = kmag * ipl * ipl / (gp * gp);
                         amb_real fmi = kmag * imi * imi / (gm * gm);
                         amb_real vpl, vmi;
+                        if (tau > 0.0) {{
+                            amb_real bq = ib / g0;
+                            amb_real epl = bq + XS[ke], emi = bq + XS[ke + 1];
+                            fpl = kmag * epl * epl;
+                            fmi = kmag * emi * emi;
+                            KD[ke] = (ipl / gp - epl) / tau;
+                            KD[ke + 1] = (imi / gm - emi) / tau;
+                        }} else {{
+                            KD[ke] = 0.0;
+                            KD[ke + 1] = 0.0;
+                        }}
                         if (fsat > 0.0) {{
                             fpl = fmin(fpl, fsat);
                             fmi = fmin(fmi, fsat);
@@ -117,6 +130,15 @@ for (ps = 0; ps < npass; ps++) {{
                         }}
                     }} else {{
                         f = kil * 0.5 * (cp - cm) + kxl * s;
+                        if (tau > 0.0) {{
+                            amb_real sq = ib * s / (g0 * g0);
+                            f = 0.5 * kil * g0 * (XS[ke] - XS[ke + 1]);
+                            KD[ke] = (cp / g0 + sq - XS[ke]) / tau;
+                            KD[ke + 1] = (cm / g0 - sq - XS[ke + 1]) / tau;
+                        }} else {{
+                            KD[ke] = 0.0;
+                            KD[ke + 1] = 0.0;
+                        }}
                         dcp = (ka + coil_r) * (icmd - cp) / coil_l;
                         dcm = (ka + coil_r) * (-icmd - cm) / coil_l;
                         if (lgap > 0.5) {{
@@ -318,7 +340,8 @@ def emit(piece, cw, layout, nx: int, naux: int, consts: dict, two_pi_value: floa
         load="\n    ".join(f"X0[{j}] = {xs[j]};" for j in range(nx)),
         store="\n".join([f"{xs[j]} = XF[{j}];" for j in range(nx)]
                         + [f"{aux[j]} = AUX[{j}];" for j in range(6)]),
-        zero="\n    ".join([f"{xs[j]} = 0.0;" for j in range(c['X_PHI'], nx)]
+        zero="\n    ".join([f"{xs[j]} = 0.0;" for j in range(
+            c['X_PHI'], nx if float(prm[c['P_ED']]) <= 0.0 else c['X_ED'])]
                            + [f"{aux[j]} = 0.0;" for j in range(naux)]),
         xerr=aux[6], **consts)
     cw.upd(body.splitlines())

@@ -37,6 +37,20 @@ actuator and backup bearing of a plane at the same place:
   ``k_x = 4 k i0^2 / g0^3``; flux saturation as the force limit it implies per magnet,
   ``F <= F_sat = A B_sat^2 / mu0`` (``F = A B^2 / mu0`` with the flux density held at
   ``B_sat``; ``F_sat = 0``: off; exact below it, so the linearization is untouched);
+* optional eddy-current lag (``eddy_tau_s = tau > 0``; 0: none, the force law above as it
+  is): eddy currents in the iron oppose every change of a magnet's flux, so the flux (and
+  with it the force ``F = k psi^2``, ``psi = i / g`` [A/m] the flux of the magnet per
+  ``k``) lags the flux its coil current would set at the present gap by a first-order lag,
+  ``tau psi' = (i0 + c) / g - psi``; whatever moves the flux (the coil current or the gap)
+  is lagged alike. Small signal: the pair's force ``(k_i i + k_x s) / (1 + s tau)``, a
+  phase lag ``atan(omega tau)`` behind the current; a step of the (held) control current
+  at the centred rotor gives ``k_i i (1 - exp(-t / tau))`` exactly (the pair is linear in
+  a symmetric control current there). The first-order (lumped, one time constant) form is
+  the low-frequency approximation of the diffusion of the field into the iron; for solid
+  (non-laminated) iron the flux-to-current response is of half order (Knospe & Zhu (2011),
+  IEEE Trans. Control Syst. Technol. 19(2) 327-336, "Performance limitations of
+  non-laminated magnetic suspension systems"), not built here. The coil's own voltage
+  equation is left without the eddy currents' back-EMF (the current loop holds the current);
 * coils ``L i' = v - R i`` (constant ``L``), or with ``inductance_gap = 1`` the
   gap-dependent ``L(g) = L0 g0 / g`` of each magnet (``g = g0 -+ s``) with Faraday's
   ``d(L i)/dt = v - R i``: ``L i' = v - R i -+ i L s' / g`` (the motional EMF; it matters
@@ -109,12 +123,14 @@ PARAMS = ("m_kg", "it_kg_m2", "ip_kg_m2", "g_m_s2", "z_a_m", "z_b_m", "k_mag_n_m
           "clearance_m", "k_c", "d_c", "law", "mu", "v_eps_m_s", "r_rotor_m", "j_race_kg_m2",
           "race_visc_n_m_s", "race_coulomb_n_m", "w_eps_rad_s", "spin_free",
           "unbalance_a_kg_m", "unbalance_b_kg_m", "unbalance_b_phase_rad",
-          "unbalance_a_phase_rad", "inductance_gap")
+          "unbalance_a_phase_rad", "inductance_gap", "eddy_tau_s")
 (P_M, P_IT, P_IP, P_G, P_ZA, P_ZB, P_K, P_G0, P_I0, P_FS, P_L, P_R, P_KA, P_V, P_CB, P_KC,
  P_DC, P_LAW, P_MU, P_VE, P_RR, P_JR, P_CV, P_TC, P_WE, P_SF, P_UA, P_UB, P_PB, P_PA,
- P_LG) = range(31)
-P_KI, P_KX = 31, 32  # derived: k_i [N/A], k_x [N/m]
-NPAR = 33
+ P_LG, P_ED) = range(32)
+P_KI, P_KX = 32, 33  # derived: k_i [N/A], k_x [N/m]
+NPAR = 34
+#: parameters a mapping may leave out, with their defaults (0: no eddy-current lag)
+OPTIONAL = {"eddy_tau_s": 0.0}
 
 #: output channel names
 OUTPUTS = ("x_a", "y_a", "x_b", "y_b", "i_ax", "i_ay", "i_bx", "i_by", "contact_a_n",
@@ -124,9 +140,10 @@ OUTPUTS = ("x_a", "y_a", "x_b", "y_b", "i_ax", "i_ay", "i_bx", "i_by", "contact_
 OUTPUT_UNITS = ("m", "m", "m", "m", "A", "A", "A", "A", "N", "N", "m", "m", "W", "W", "Hz",
                 "Hz", "Hz", "J", "J", "m")
 #: integrated state: q (xc, yc, beta, gamma), q', 8 coil deviations (per axis c+, c-), spin
-#: angle, spin speed, 2 race speeds, 4 energies (friction, damping per plane)
-NX = 24
-X_PHI, X_OM, X_RACE, X_EN = 16, 17, 18, 20
+#: angle, spin speed, 2 race speeds, 4 energies (friction, damping per plane), 8 lagged
+#: magnet fluxes (eddy currents; per axis +, -, as the coils; deviations from i0 / g0 [A/m])
+NX = 32
+X_PHI, X_OM, X_RACE, X_EN, X_ED = 16, 17, 18, 20, 24
 NAUX = 7  # N_a, N_b, delta_a, delta_b, P_fa, P_fb, err
 _TWO_PI = 2.0 * math.pi
 _SB = 8  # scratch: [0:5] inputs, then the RK4 buffers of NX each
@@ -144,6 +161,7 @@ _INITIAL = ("xc_m", "yc_m", "beta_rad", "gamma_rad", "vx_m_s", "vy_m_s", "vbeta_
 
 
 def _check(name: str, p: Mapping) -> np.ndarray:
+    p = {**OPTIONAL, **p}
     missing = [k for k in PARAMS if k not in p]
     if missing:
         raise ConfigError(f"nl_rotor {name}.params", missing, f"every one of {list(PARAMS)}")
@@ -158,7 +176,7 @@ def _check(name: str, p: Mapping) -> np.ndarray:
             raise ConfigError(f"nl_rotor {name}.{k}", p[k], "> 0")
     for k in ("g_m_s2", "bias_a", "f_sat_n", "coil_r_ohm", "amp_ka_v_a", "k_c", "d_c", "mu",
               "j_race_kg_m2", "race_visc_n_m_s", "race_coulomb_n_m", "unbalance_a_kg_m",
-              "unbalance_b_kg_m"):
+              "unbalance_b_kg_m", "eddy_tau_s"):
         if p[k] < 0:
             raise ConfigError(f"nl_rotor {name}.{k}", p[k], ">= 0")
     if not p["clearance_m"] < p["gap_m"]:
@@ -280,6 +298,7 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
     kxl = par[pp + P_KX]
     grav = par[pp + P_G] if act == 1 else 0.0
     lgap = par[pp + P_LG]
+    tau = par[pp + P_ED]
     for ps in range(npass):
         ns = nsub if ps == 0 else nsub // 2
         h = dt / ns
@@ -340,6 +359,7 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
                         cp = scratch[kk]
                         cm = scratch[kk + 1]
                         icmd = scratch[2 * pl + ax]
+                        ke = _SXS + X_ED + 4 * pl + 2 * ax  # the pair's lagged fluxes
                         if act == 1:
                             # Schweitzer & Maslen (2009) Eq. 2.40, a differential pair
                             ipl = ib + cp
@@ -348,6 +368,19 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
                             gm = max(g0 + s, 0.05 * g0)
                             fpl = kmag * ipl * ipl / (gp * gp)
                             fmi = kmag * imi * imi / (gm * gm)
+                            if tau > 0.0:
+                                # eddy currents: each magnet's flux (i / g [A/m]) lags by
+                                # tau psi' = i / g - psi; F = k psi^2 (the module docstring)
+                                bq = ib / g0
+                                epl = bq + scratch[ke]
+                                emi = bq + scratch[ke + 1]
+                                fpl = kmag * epl * epl
+                                fmi = kmag * emi * emi
+                                scratch[ke + _SKD - _SXS] = (ipl / gp - epl) / tau
+                                scratch[ke + _SKD - _SXS + 1] = (imi / gm - emi) / tau
+                            else:
+                                scratch[ke + _SKD - _SXS] = 0.0
+                                scratch[ke + _SKD - _SXS + 1] = 0.0
                             if fsat > 0.0:
                                 fpl = min(fpl, fsat)
                                 fmi = min(fmi, fsat)
@@ -373,6 +406,17 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
                                 dcm = (vmi - coil_r * imi) / coil_l
                         else:
                             f = kil * 0.5 * (cp - cm) + kxl * s
+                            if tau > 0.0:
+                                # the lagged fluxes linearized: psi+- = i0/g0 + e+-, e+-
+                                # follows (c+- / g0 +- i0 s / g0^2), f = 2 k i0 / g0 (e+ - e-)
+                                f = 0.5 * kil * g0 * (scratch[ke] - scratch[ke + 1])
+                                sq = ib * s / (g0 * g0)
+                                scratch[ke + _SKD - _SXS] = (cp / g0 + sq - scratch[ke]) / tau
+                                scratch[ke + _SKD - _SXS + 1] = (cm / g0 - sq -
+                                                                 scratch[ke + 1]) / tau
+                            else:
+                                scratch[ke + _SKD - _SXS] = 0.0
+                                scratch[ke + _SKD - _SXS + 1] = 0.0
                             dcp = (ka + coil_r) * (icmd - cp) / coil_l
                             dcm = (ka + coil_r) * (-icmd - cm) / coil_l
                             if lgap > 0.5:  # the motional EMF linearized: -+ i0 s' / g0
@@ -538,7 +582,7 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
         state[sa + j] = scratch[_SAUX + j]
     state[sa + 6] = err
     if act == 0:
-        for j in range(X_PHI, NX):
+        for j in range(X_PHI, NX if tau <= 0.0 else X_ED):  # the lagged fluxes are linear
             state[sx + j] = 0.0
         for j in range(NAUX):
             state[sa + j] = 0.0
@@ -548,9 +592,10 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
 def linear_model(prm: np.ndarray, speed_hz: float = 0.0) -> control.StateSpace:
     """The linearized block as a continuous python-control system (the twin's plant).
 
-    States ``[xc, yc, beta, gamma, q', c (8)]``, inputs ``[i_cmd (4), power]``, outputs
-    :data:`OUTPUTS` (the first 8 rows nonzero). Built from the equations of the module
-    docstring with numpy (not the kernel step).
+    States ``[xc, yc, beta, gamma, q', c (8)]`` and, with ``eddy_tau_s > 0``, the 8 lagged
+    flux deviations ``e``; inputs ``[i_cmd (4), power]``, outputs :data:`OUTPUTS` (the
+    first 8 rows nonzero). Built from the equations of the module docstring with numpy (not
+    the kernel step).
     """
     prm = np.asarray(prm, float)
     m, it, ip = prm[P_M], prm[P_IT], prm[P_IP]
@@ -583,6 +628,25 @@ def linear_model(prm: np.ndarray, speed_hz: float = 0.0) -> control.StateSpace:
     c = np.zeros((len(OUTPUTS), 16))
     c[0:4, 0:4] = t
     c[4:8, 8:16] = sel
+    tau = prm[P_ED]
+    if tau > 0:
+        # eddy-current lag: tau e+-' = c+- / g0 +- i0 s / g0^2 - e+-, and the force
+        # k_i (c+ - c-)/2 + k_x s becomes 2 k i0 / g0 (e+ - e-) = (k_i g0 / 2) (e+ - e-)
+        g0, i0 = prm[P_G0], prm[P_I0]
+        ae = np.zeros((24, 24))
+        ae[:16, :16] = a
+        ae[4:8, 0:4] = 0.0
+        ae[4:8, 8:16] = 0.0
+        esel = ki * g0 * sel                     # force per axis from e (sel: +-1/2)
+        ae[4:8, 16:24] = minv @ t.T @ esel
+        for ax in range(4):
+            for sgn, row in ((1.0, 16 + 2 * ax), (-1.0, 17 + 2 * ax)):
+                ae[row, 8 + 2 * ax + (0 if sgn > 0 else 1)] = 1.0 / (g0 * tau)
+                ae[row, 0:4] = sgn * i0 / g0**2 * t[ax] / tau
+                ae[row, row] = -1.0 / tau
+        be = np.vstack([b, np.zeros((8, 5))])
+        ce = np.hstack([c, np.zeros((len(OUTPUTS), 8))])
+        return control.ss(ae, be, ce, np.zeros((len(OUTPUTS), 5)))
     return control.ss(a, b, c, np.zeros((len(OUTPUTS), 5)))
 
 
@@ -614,6 +678,16 @@ class _NlRotor(Block):
         x = np.zeros(NX)
         x[:8] = [ini[k] for k in _INITIAL[:8]]
         x[X_OM] = _TWO_PI * ini["spin0_hz"]
+        prm = d["prm"]
+        if prm[P_ED] > 0.0:  # the lagged fluxes at rest: i0 / g per magnet (deviations)
+            g0, ib = prm[P_G0], prm[P_I0]
+            for pl in range(2):
+                z = prm[P_ZA + pl]
+                for ax in range(2):
+                    s = x[ax] + z * x[2 + ax]
+                    k = X_ED + 4 * pl + 2 * ax
+                    x[k] = ib / max(g0 - s, 0.05 * g0) - ib / g0
+                    x[k + 1] = ib / max(g0 + s, 0.05 * g0) - ib / g0
         par, ipar, st0 = LAYOUT.pack(active=1, nsub=d["nsub"], check=int(d["check"]),
                                      locate=int(d.get("locate", True)), prm=d["prm"], x=x,
                                      aux=np.zeros(NAUX))
