@@ -113,4 +113,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         if m:
             print(f"{s['objective']}: p5 {m['p5']:.6g}, median {m['p50']:.6g}, "
                   f"p95 {m['p95']:.6g}")
+        if s.get("onset"):  # [sweep.onset]: the answer of the sweep
+            print(f"onset: {s['onset']['statement']}")
     return EXIT_OK

@@ -7,6 +7,17 @@ penetration and radius, contact fraction, whirl, race speed, dissipated energy),
 verdict checks (:data:`amblab.analysis.drop.CHECKS`), the run's largest RK4 error estimate,
 the faults and what the certificate covers. Its figures (``TABLE_FIGURES["drop"]``):
 ``drop_orbit.png``, ``drop_contact.png``, ``drop_whirl.png`` (:mod:`amblab.plots.drop`).
+
+Its ``sweep_columns`` (flat numbers; a sweep's rows take them as ``drop.<name>``,
+:mod:`amblab.sweeps.point`) are the whirl columns of a friction sweep: ``backward_whirl``
+(1 when a plane whirls backward, else 0), ``whirl_onset_s`` (the first backward-whirl
+window's centre; null in the table, NaN in a sweep's row: none),
+``whirl_onset_after_trip_s``, ``whirl_max_hz``,
+``rolling_ratio`` (``whirl_max_hz`` over the full-rolling rate ``Omega R / c_b`` at the
+spin of the trip, ``full_rolling_hz``: 1 would be rolling without slip in a fixed race),
+``first_contact_s`` (the first sample after the first fault with a contact force) and
+``peak_contact_force_n`` (the largest of the planes), then per plane ``A.backward_whirl``,
+``A.whirl_onset_s``, ``A.peak_contact_force_n`` (and ``B.``).
 """
 
 from __future__ import annotations
@@ -19,7 +30,8 @@ from ..analysis.drop import CHECKS, plane_report
 from ..analysis.tables import TABLE_FIGURES, TABLE_TEXT, TABLES
 from ..plots.drop import SIZES, contact_figure, orbit_figure, whirl_figure
 
-__all__ = ["drop_table", "drop_jobs", "drop_signals", "format_drop", "WINDOW_S"]
+__all__ = ["drop_table", "drop_jobs", "drop_signals", "format_drop", "sweep_columns",
+           "WINDOW_S"]
 
 #: whirl analysis window [s]
 WINDOW_S = 20e-3
@@ -72,6 +84,7 @@ def drop_table(results) -> dict:
     t_trip = _trip_s(results)
     return {
         "planes": planes, "checks": CHECKS,
+        "sweep_columns": sweep_columns(planes, sig, t_trip, c),
         "events": results.meta.get("limits", {}).get("events", []),
         "t_first_fault_s": t_trip if math.isfinite(t_trip) else None,
         "max_error_estimate_m": float(np.max(sig["err_m"])),
@@ -83,6 +96,45 @@ def drop_table(results) -> dict:
         "spin_hz": {"first": float(sig["spin_hz"][0]), "last": float(sig["spin_hz"][-1])},
         "whirl_window_s": WINDOW_S,
     }
+
+
+def _first_contact_s(sig: dict, t_trip_s: float) -> float | None:
+    """The first sample time after the first fault with a contact force on a plane."""
+    t = sig["t_s"]
+    after = t >= t_trip_s if math.isfinite(t_trip_s) else np.ones(len(t), bool)
+    hit = after & ((sig["contact_a_n"] > 0) | (sig["contact_b_n"] > 0))
+    return float(t[np.argmax(hit)]) if hit.any() else None
+
+
+def sweep_columns(planes: dict, sig: dict, t_trip_s: float, contact: dict) -> dict:
+    """The whirl columns of a drop (see the module docstring); NaN for what did not occur."""
+    nan = None  # JSON null (a sweep row makes it NaN)
+    t = sig["t_s"]
+    k = int(np.searchsorted(t, t_trip_s)) if math.isfinite(t_trip_s) else 0
+    spin = float(sig["spin_hz"][min(k, len(t) - 1)])
+    bb = contact["backup_bearing"]
+    full_rolling_hz = spin * bb["rotor_radius_m"] / bb["clearance_m"]   # Omega R / c_b
+    out: dict = {}
+    starts = []
+    for name, p in planes.items():
+        bw = p["backward_whirl"]
+        out[f"{name}.backward_whirl"] = 1.0 if bw["occurs"] else 0.0
+        out[f"{name}.whirl_onset_s"] = bw["starts_s"] if bw["occurs"] else nan
+        out[f"{name}.peak_contact_force_n"] = p["peak_contact_force_n"]
+        if bw["occurs"]:
+            starts.append(bw["starts_s"])
+    whirl_hz = max((p["backward_whirl"]["max_hz"] for p in planes.values()), default=0.0)
+    onset = min(starts) if starts else nan
+    head = {"backward_whirl": 1.0 if starts else 0.0, "whirl_onset_s": onset,
+            "whirl_onset_after_trip_s": onset - t_trip_s if starts and math.isfinite(
+                t_trip_s) else nan,
+            "whirl_max_hz": whirl_hz if starts else nan,
+            "rolling_ratio": whirl_hz / full_rolling_hz if starts and full_rolling_hz > 0
+            else nan,
+            "full_rolling_hz": full_rolling_hz,
+            "first_contact_s": _first_contact_s(sig, t_trip_s),
+            "peak_contact_force_n": max(p["peak_contact_force_n"] for p in planes.values())}
+    return {**head, **out}
 
 
 def drop_jobs(results) -> list:

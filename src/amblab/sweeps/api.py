@@ -10,7 +10,8 @@
    others are executed (:mod:`.execute`), each finished row written at once. An interrupt
    (Ctrl-C) keeps the finished rows and writes the partial table (``summary.json``
    ``complete = false``) before it propagates.
-3. ``sweep.csv``, ``sweep.h5``, ``summary.json`` and the figures are written; the runs whose
+3. ``sweep.csv``, ``sweep.h5``, ``summary.json`` (with ``[sweep.onset]`` its ``onset``:
+   :mod:`.onset`) and the figures are written; the runs whose
    time series are kept (``keep``) are run again here (the engine is deterministic) and
    written with :func:`amblab.results.io.write_results` to ``DIR/worst/`` (the worst run) or
    ``DIR/kept/run<i>/``.
@@ -33,6 +34,7 @@ from ..results import Results
 from ..results.io import check_outdir
 from ..scenario import Scenario, load_scenario
 from .execute import check_scheduler, default_jobs, execute
+from .onset import onset_summary
 from .output import columns_of, rank, summarize, write_csv, write_h5, write_text
 from .point import SweepBase, run_point, scenario_for
 from .spec import SweepSpec, sweep_from_dict
@@ -271,6 +273,8 @@ def _sweep_into(scn, spec, runs, base, objective, outdir, jobs, dask, scheduler,
                  "executor": ("dask " + (scheduler or "LocalCluster")) if (dask or scheduler)
                  else ("pool" if jobs > 1 and len(tasks) > 1 else "serial"),
                  "jobs": jobs}
+        if spec.onset is not None and table_rows:
+            extra["onset"] = onset_summary(table_rows, spec.onset)
         summary = summarize(table_rows, spec.paths, objective, complete=complete, extra=extra)
         files: dict[str, Path] = {}
         if outdir is not None and table_rows:

@@ -9,6 +9,10 @@ histograms, and the worst run's spectra.
 * ``sweep_histograms.png``: the distribution of each metric over the simulated runs, the
   worst run marked.
 * ``worst_spectrum_<signal>.png``: the worst run's spectra (:func:`amblab.plots.plot_spectra`).
+* ``onset_<flag>.png`` (with ``[sweep.onset]``, :mod:`amblab.sweeps.onset`): the share of
+  the runs flagged per value of the parameter, the required share and the onset value
+  marked; under it the ``time`` column of every flagged run (a run not flagged: a grey tick
+  on the strip "none").
 
 The metrics drawn: the objective, ``spectral_radius``, ``peak_s`` and ``[sweep] metrics``.
 Drawn on ``matplotlib.figure.Figure`` (Agg backend, no pyplot state).
@@ -52,9 +56,23 @@ def metric_label(name: str) -> str:
         return f"convergence time of {'.'.join(parts[2:])} after {parts[1]} [s]"
     if head == "spectral_radius":
         return "spectral radius of the loop [-]"
+    if head == "drop" and len(parts) >= 2:
+        what = _DROP_LABELS.get(parts[-1], parts[-1].replace("_", " "))
+        return what.replace("@", f" (plane {parts[1]})" if len(parts) == 3 else "")
     if head == "peak_s":
         return f"peak |S| {'.'.join(parts[1:]) or '(worst channel)'} [-]"
     return name
+
+
+#: axis labels of the drop report's sweep columns (amblab.studies.drop_table); "@": the plane
+_DROP_LABELS = {"backward_whirl": "backward whirl@ (1: yes, 0: no)",
+                "whirl_onset_s": "backward whirl onset@ [s]",
+                "whirl_onset_after_trip_s": "backward whirl onset after the trip [s]",
+                "whirl_max_hz": "largest backward whirl frequency [Hz]",
+                "rolling_ratio": "whirl frequency / (Omega R / c_b) [-]",
+                "full_rolling_hz": "full rolling rate Omega R / c_b [Hz]",
+                "first_contact_s": "first contact [s]",
+                "peak_contact_force_n": "peak contact force@ [N]"}
 
 
 def _file_part(name: str) -> str:
@@ -182,6 +200,57 @@ def _histograms(res: SweepResults, names: list[str], objective: str, path: Path)
     return path
 
 
+def _onset(res: SweepResults, path: Path) -> Path:
+    on = res.summary["onset"]
+    spec = res.spec.onset
+    per = [e for e in on["per_value"] if e["n_runs"]]
+    x = np.array([float(e["value"]) for e in per])
+    share = np.array([e["share"] for e in per], float)
+    two = spec.time is not None
+    fig = Figure(figsize=(7.0, 6.4 if two else 3.8), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(2 if two else 1, 1, sharex=True))
+    ax = axes[0]
+    ax.plot(x, 100 * share, "o-", color=_OK, lw=0.8, label="share of the runs")
+    for xi, e in zip(x, per, strict=True):
+        ax.annotate(f"{e['n_flagged']}/{e['n_runs']}", (xi, 100 * e["share"]),
+                    textcoords="offset points", xytext=(0, 7), ha="center", fontsize=8)
+    ax.axhline(100 * spec.share, color="0.4", ls="--", lw=1,
+               label=f"onset: {100 * spec.share:.0f} % of the runs")
+    if on["onset_value"] is not None:
+        ax.axvline(float(on["onset_value"]), color=_BAD, lw=1.2,
+                   label=f"onset {spec.parameter} = {on['onset_value']:g}")
+    ax.set_ylim(-5, 115)
+    ax.set_ylabel(f"runs with {metric_label(spec.flag).split(' (')[0]} [%]")
+    ax.grid(True, alpha=0.4)
+    ax.legend(loc="center right", fontsize=8)
+    if two:
+        ax = axes[1]
+        rows = [r for r in res.rows if r.get("certified") and not r.get("failure")]
+        xs = np.array([float(r[spec.parameter]) for r in rows])
+        flag = np.array([r.get(spec.flag) == 1 for r in rows])
+        ts = _metric(rows, spec.time)
+        hit = flag & np.isfinite(ts)
+        ax.plot(xs[hit], ts[hit], "o", color=_OK, ms=5, alpha=0.8, mec="none",
+                label=f"flagged runs ({int(hit.sum())})")
+        if (~flag).any():
+            lo = np.nanmin(ts[hit]) if hit.any() else 0.0
+            hi = np.nanmax(ts[hit]) if hit.any() else 1.0
+            strip = hi + 0.1 * (hi - lo if hi > lo else 1.0)
+            ax.plot(xs[~flag], np.full(int((~flag).sum()), strip), "|", color="0.5", ms=12,
+                    label=f"not flagged in its run ({int((~flag).sum())})")
+        ax.set_ylabel(metric_label(spec.time))
+        ax.grid(True, alpha=0.4)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel(spec.parameter)
+    head = (f"onset at {spec.parameter} = {on['onset_value']:g} ({on['onset_runs'][0]} of "
+            f"{on['onset_runs'][1]} runs)" if on["onset_value"] is not None else
+            f"no onset up to {spec.parameter} = {max(x):g}")
+    fig.suptitle(f"{res.summary.get('scenario', '')}: {metric_label(spec.flag).split(' (')[0]}"
+                 f", {head}", fontsize=10)
+    fig.savefig(path, dpi=_DPI)
+    return path
+
+
 def sweep_figures(res: SweepResults, outdir: Path, objective: str) -> list[Path]:
     """Write every figure of the module docstring into ``outdir``; returns their paths."""
     from ..plots import plot_spectra
@@ -198,6 +267,10 @@ def sweep_figures(res: SweepResults, outdir: Path, objective: str) -> list[Path]
             out.append(_heatmap(res, m, outdir / f"heatmap_{_file_part(m)}.png"))
     if names:
         out.append(_histograms(res, names, objective, outdir / "sweep_histograms.png"))
+    on = res.summary.get("onset")
+    if on and res.spec.onset is not None and any(e["n_runs"] for e in on["per_value"]) and all(
+            isinstance(e["value"], int | float) for e in on["per_value"]):
+        out.append(_onset(res, outdir / f"onset_{_file_part(res.spec.onset.flag)}.png"))
     if res.spec.keep == "worst" and res.kept:
         r = next(iter(res.kept.values()))
         for sig in r.summarized:

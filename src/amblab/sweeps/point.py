@@ -14,6 +14,10 @@ per analysis window ``w``, summarized signal ``s`` and channel ``c``:
   the last, the rejection of plug-ins switched on between them (``suppression_db.s.min.<n>x``:
   the smallest over the channels);
 * ``convergence_s.plugin<j>.s.c`` (NaN: never settles);
+* per post-run table ``t`` that carries ``sweep_columns`` (flat numbers), ``t.<name>``:
+  the drop report of a ``touchdown = "contact"`` run gives ``drop.backward_whirl``,
+  ``drop.whirl_onset_s``, ``drop.rolling_ratio``, ``drop.peak_contact_force_n``, ...
+  (:mod:`amblab.studies.drop_table`);
 
 and the wall times ``t_build_s``, ``t_certify_s``, ``t_simulate_s``, ``t_analyse_s``.
 """
@@ -141,6 +145,10 @@ def _summary_columns(res: Results, row: dict) -> None:
                 tag = f"suppression_db.{sig}.min.{order}"
                 worst[tag] = min(worst.get(tag, math.inf), row[key] - other)
         row.update(worst)
+    for name, table in res.tables.items():
+        cols = table.get("sweep_columns") if isinstance(table, Mapping) else None
+        for k, v in (cols or {}).items():
+            row[f"{name}.{k}"] = math.nan if v is None else float(v)
     for plug, entry in (res.tables.get("convergence_s") or {}).items():
         for sig, chans in entry.items():
             if isinstance(chans, dict):
@@ -163,7 +171,7 @@ def run_point(base: SweepBase, index: int, values: Mapping[str, Any], *,
     (row, results)
         ``results`` only when ``keep`` (and the run was simulated).
     """
-    from ..runner.pipeline import _certify_loop, _run_one, build_loop
+    from ..runner.pipeline import _certify_loop, _check_tables, _run_one, build_loop
 
     row: dict[str, Any] = {"run": int(index), "key": base.run_key(values)}
     row.update({p: values[p] for p in base.paths})
@@ -172,6 +180,7 @@ def run_point(base: SweepBase, index: int, values: Mapping[str, Any], *,
     times = dict.fromkeys(TIME_COLUMNS, 0.0)
     t0 = time.perf_counter()
     scn = scenario_for(base, values, index)
+    _check_tables([scn])  # as amblab.run: a contact run gets its drop report
     results = None
     try:
         try:

@@ -19,6 +19,9 @@
     # normal = [mean, std], bounds = [lo, hi]  (bounds optional: truncated)
     # lognormal = [mu, sigma], bounds = [...]  (ln x ~ N(mu, sigma^2), numpy's convention)
 
+    [sweep.onset]            # optional: the smallest value at which a 0 / 1 column sets in
+    flag = "drop.backward_whirl"              # (amblab.sweeps.onset; in summary.json)
+
 Draws are inverse-CDF transforms of seeded uniforms (truncated to ``bounds``), so a Latin
 hypercube (``mode = "lhs"``, one draw in each of ``n`` equal-probability strata per parameter)
 uses the same distributions. Each run is the scenario with its parameters set; every error of
@@ -38,6 +41,7 @@ from scipy.special import ndtr, ndtri
 
 from .. import validate
 from ..errors import ScenarioError
+from .onset import OnsetSpec, onset_from_dict
 from .paths import parse_path
 
 __all__ = ["Parameter", "SweepSpec", "sweep_from_dict", "MODES", "DISTRIBUTIONS"]
@@ -46,7 +50,7 @@ MODES = ("grid", "random", "lhs")
 DISTRIBUTIONS = ("uniform", "normal", "lognormal")
 _PARAM_KEYS = ("path", "values", "start", "stop", "num", "bounds") + DISTRIBUTIONS
 _KEYS = ("mode", "n", "seed", "parameter", "keep", "objective", "metrics", "jobs", "dask",
-         "scheduler")
+         "scheduler", "onset")
 MAX_RUNS = 1_000_000
 
 
@@ -112,6 +116,7 @@ class SweepSpec:
     jobs: int | None = None
     dask: bool = False
     scheduler: str | None = None
+    onset: OnsetSpec | None = None
 
     @property
     def paths(self) -> list[str]:
@@ -269,6 +274,8 @@ def sweep_from_dict(table: Mapping | None) -> SweepSpec:
     if sched is not None and (not isinstance(sched, str) or "://" not in sched):
         raise ScenarioError("sweep.scheduler", sched, 'a Dask scheduler address '
                             '"tcp://HOST:PORT"')
+    onset = (onset_from_dict(table["onset"], paths) if table.get("onset") is not None
+             else None)
     return SweepSpec(mode, params, n, int(validate.table_number(table, "seed", "sweep", 0, lo=0,
                                                                 integer=True)),
-                     keep, objective, list(metrics), jobs, dask, sched)
+                     keep, objective, list(metrics), jobs, dask, sched, onset)
