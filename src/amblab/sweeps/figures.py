@@ -112,8 +112,10 @@ def _scatter(res: SweepResults, name: str, path: Path) -> Path:
     for ax, p in zip(axes, paths, strict=False):
         x, cats = _values(rows, p)
         ok = np.isfinite(y)
+        n_sim = int(np.count_nonzero(~failed))
         ax.plot(x[ok], y[ok], "o", ms=3.5, color=_OK, alpha=alpha, mec="none",
-                label=f"simulated ({int(ok.sum())})")
+                label=f"simulated ({int(ok.sum())})" if ok.sum() == n_sim else
+                f"runs with a value ({int(ok.sum())} of {n_sim} simulated)")
         if failed.any():
             lo = np.nanmin(y) if ok.any() else 0.0
             hi = np.nanmax(y) if ok.any() else 1.0
