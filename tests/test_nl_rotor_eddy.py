@@ -150,6 +150,20 @@ def test_linearized_block_with_the_lag_is_its_python_control_twin():
     assert linear_model(prog.specs[0].data["prm"], 50.0).nstates == 24
 
 
+def test_a_start_off_centre_begins_with_the_settled_fluxes():
+    """Started at s = g0 / 2 with the lag on, the fluxes start at their settled i0 / g: the
+    pull over the first short tick is Eq. 2.40's at that gap (not the centred flux's zero
+    net force), as without the lag (tests/test_nl_rotor.py's stiffening test)."""
+    g0, i0, k = 5e-4, 1.0, 2e-6
+    rot = rotor(g_m_s2=0.0, backup={"clearance_m": 4.9e-4},
+                actuator={"gap_m": g0, "bias_a": i0, "k_mag_n_m2_a2": k, "eddy_tau_s": 1e-3})
+    dt, s = 1e-7, g0 / 2
+    y = run(rot, 2, dt, substeps=2, initial={"xc_m": s}, power=1.0)
+    force_per_plane = (y[1, 0] - s) * 2 / dt**2 * rot.m_kg / 2
+    f_law = k * i0**2 * (1 / (g0 - s) ** 2 - 1 / (g0 + s) ** 2)
+    assert force_per_plane == pytest.approx(f_law, rel=1e-3)
+
+
 def test_eddy_time_constant_is_validated():
     p = rotor().params()
     b = LoopBuilder(1e-4)
