@@ -172,3 +172,13 @@ def test_a_sweep_of_the_power_loss_time_moves_the_drop(tmp_path):
     for row in res.rows:
         t_trip = row["event"][0]["t_s"]
         assert t_trip + fall <= row["drop.first_contact_s"] <= t_trip + 0.03
+
+
+def test_a_misspelled_onset_flag_is_refused_after_the_first_run():
+    """The flag and time columns are checked on the first simulated row (as the objective):
+    the error names ``sweep.onset.flag`` and the columns it could be."""
+    d = _drop_base(0.12)
+    d["sweep"] = {"mode": "grid", "keep": 0, "onset": {"flag": "drop.backwards_whirl"},
+                  "parameter": [{"path": MU, "values": [0.1, 0.2]}]}
+    with pytest.raises(ScenarioError, match=r"sweep\.onset\.flag.*drop\.backward_whirl"):
+        sweep(scenario_from_dict(d), jobs=1, plots=False)

@@ -125,11 +125,18 @@ def _default_objective(scn: Scenario) -> str:
 def _check_columns(spec: SweepSpec, objective: str, row: dict) -> None:
     if not row.get("certified") or row.get("failure"):
         return
+    onset = []
+    if spec.onset is not None:
+        onset = [("sweep.onset.flag", spec.onset.flag)] + (
+            [("sweep.onset.time", spec.onset.time)] if spec.onset.time else [])
     for fld, name in [("sweep.objective", objective)] + [
-            (f"sweep.metrics[{i}]", m) for i, m in enumerate(spec.metrics)]:
+            (f"sweep.metrics[{i}]", m) for i, m in enumerate(spec.metrics)] + onset:
         if name not in row:
             near = [k for k in row if k.split(".")[0] == name.split(".")[0]][:6]
             raise ScenarioError(fld, name, f"a column of sweep.csv, e.g. {near or list(row)[:6]}")
+    if spec.onset is not None and row[spec.onset.flag] not in (0, 1):
+        raise ScenarioError("sweep.onset.flag", spec.onset.flag, "a column that is 0 or 1 in "
+                            f"every simulated run (run {row['run']}: {row[spec.onset.flag]!r})")
 
 
 def sweep(scenario: Scenario | str | Path, *, out: str | Path | None = None,
@@ -274,7 +281,11 @@ def _sweep_into(scn, spec, runs, base, objective, outdir, jobs, dask, scheduler,
                  else ("pool" if jobs > 1 and len(tasks) > 1 else "serial"),
                  "jobs": jobs}
         if spec.onset is not None and table_rows:
-            extra["onset"] = onset_summary(table_rows, spec.onset)
+            try:
+                extra["onset"] = onset_summary(table_rows, spec.onset)
+            except ScenarioError:
+                if complete:  # an interrupt propagates, not this (the rows it kept say it)
+                    raise
         summary = summarize(table_rows, spec.paths, objective, complete=complete, extra=extra)
         files: dict[str, Path] = {}
         if outdir is not None and table_rows:
