@@ -98,7 +98,7 @@ def test_friction_sweep_example_two_points(tmp_path):
     d["sweep"]["keep"] = "all"
     d["sweep"]["parameter"] = [{"path": MU, "values": [0.02, 0.3]},
                                {"path": PHASE, "values": [240.0]}]
-    res = sweep(scenario_from_dict(d), out=tmp_path / "s", jobs=1, plots=False)
+    res = sweep(scenario_from_dict(d), out=tmp_path / "s", jobs=1, plots=False, report=True)
     assert res.summary["n_runs"] == 2 and res.summary["n_certified"] == 2
     cb = d["backup_bearing"]["clearance_m"]
     r_rot = d["backup_bearing"]["rotor_radius_m"]
@@ -129,6 +129,12 @@ def test_friction_sweep_example_two_points(tmp_path):
     assert (on["onset_value"], on["onset_runs"]) == (0.3, [1, 1])
     assert on["statement"].startswith("drop.backward_whirl sets in at backup_bearing.friction "
                                       "= 0.3")
+    # the sweep's report shows the onset table: flagged runs per mu counted from sweep.csv
+    from _browser import parse_dom
+
+    dom = parse_dom((tmp_path / "s" / "report.html").read_text(encoding="utf-8"))
+    shown = [[t for _, t in r] for r in dom.tables["sweep-onset"][1:]]
+    assert [(float(r[0]), int(r[2])) for r in shown] == [(0.02, 0), (0.3, 1)]
 
 
 def _trip(t_s: float) -> list[dict]:

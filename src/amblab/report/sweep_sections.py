@@ -1,6 +1,7 @@
 """The sections of a sweep's report, read off the sweep's ``summary.json``
-(:func:`amblab.sweeps.output.summarize`): the runs, the worst and best case, the distribution of
-every metric, the ISO zones counted, the failed runs."""
+(:func:`amblab.sweeps.output.summarize`): the runs, the worst and best case, the onset of a
+``[sweep.onset]`` (:mod:`amblab.sweeps.onset`), the distribution of every metric, the ISO
+zones counted, the failed runs."""
 
 from __future__ import annotations
 
@@ -54,6 +55,18 @@ def sweep_sections(summary: Mapping[str, Any], worst_report: str | None = None) 
                        "text": "The worst run's own report (its time series, verdicts and "
                                "figures)"})
     out.append(section("Worst case", "worst", blocks))
+    on = s.get("onset")
+    if isinstance(on, Mapping):   # [sweep.onset] (amblab.sweeps.onset): the sweep's answer
+        orows = [[cell(e.get("value"), key=on.get("parameter")), cell(e.get("n_runs")),
+                  cell(e.get("n_flagged")), cell(e.get("share"), key="share")]
+                 + [cell((e.get("time") or {}).get(k)) for k in ("min", "median", "max")]
+                 for e in on.get("per_value") or []]
+        out.append(section("Onset", "onset", [
+            para(str(on.get("statement", ""))),
+            table(f"Runs with {on.get('flag')} per {on.get('parameter')}",
+                  [str(on.get("parameter")), "runs", "flagged", "share",
+                   f"{on.get('time_column')} min", "median", "max"], orows,
+                  id="sweep-onset")]))
     metrics = s.get("metrics") or {}
     rows = [[cell(m)] + [cell(st.get(k), key=f"{m}.{k}") for k in _STATS]
             for m, st in metrics.items()]
