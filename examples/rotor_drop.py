@@ -5,7 +5,8 @@
 # nonlinear AMB pairs at 100 Hz (6000 rpm), levitated by a decentralized PID, the
 # amplifiers' power lost at 0.1 s: the coil currents decay through L/R, the rotor drops onto
 # its backup bearings (clearance 0.2 mm, half the magnetic gap) and spins down in contact for
-# 3 s. Then a friction sweep: the friction coefficient at which backward whirl sets in.
+# 3 s. Then a friction sweep: the friction coefficient at which backward whirl sets in (the
+# same question for the scenario file's loop: `amblab sweep --example rotor-drop-friction`).
 #
 # Run it as a script (`python examples/rotor_drop.py [OUTDIR]`) or cell by cell. The gap,
 # coil, amplifier and backup bearing are assumptions (Table 1 gives none; see
