@@ -9,12 +9,16 @@ the permissions), the name fits the file system, no dangling symbolic link is in
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
+from .diskspace import full_disk_as_resource_error
 from .errors import ConfigError
 
-__all__ = ["check_outdir", "staging_parent", "usual_permissions", "MAX_OUTDIR_NAME_BYTES"]
+__all__ = ["check_outdir", "staging_parent", "usual_permissions", "MAX_OUTDIR_NAME_BYTES",
+           "write_staged", "swap_files"]
 
 
 def _umask() -> int:
@@ -131,3 +135,82 @@ def check_outdir(outdir: str | os.PathLike, files: tuple[str, ...] = ()) -> Path
     except OSError as exc:
         raise ConfigError("outdir", str(outdir), f"a usable path ({exc.strerror})") from None
     return outdir
+
+
+def write_staged(outdir: Path, write: Callable[[Path], list[str]], *, tag: str = "tmp",
+                 stale: Callable[[list[str]], list[str]] | None = None,
+                 summary: str = "") -> list[str]:
+    """Write a command's files into ``outdir`` as one step: all of them or none.
+
+    ``write(tmp)`` writes the files into a temporary directory beside ``outdir`` (or inside
+    it, :func:`staging_parent`) and returns their names; then the temporary directory becomes
+    ``outdir`` by one rename when ``outdir`` does not exist, or its files replace the ones in
+    place by :func:`swap_files`. A failure, an interrupt or a full disk
+    (:class:`~amblab.errors.ResourceError`) leaves ``outdir`` as it was and no temporary
+    directory behind.
+
+    Parameters
+    ----------
+    outdir : Path
+        The checked output directory (:func:`check_outdir`).
+    write : callable
+        ``write(tmp) -> list of file names`` written into ``tmp``.
+    tag : str
+        Part of the temporary directory's name (``.<outdir>.<tag>-XXXXXXXX``).
+    stale : callable, optional
+        ``stale(names) -> list of names`` of earlier files in ``outdir`` to remove with the
+        swap (a run's figures that this run does not draw).
+    summary : str
+        The file moved in last (the index of the files in place), if any.
+
+    Returns
+    -------
+    list of str
+        The names written.
+    """
+    outdir.parent.mkdir(parents=True, exist_ok=True)
+    tmp: Path | None = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.{tag}-",
+                                             dir=staging_parent(outdir)))
+    try:
+        with full_disk_as_resource_error(outdir):  # a full disk: ResourceError, nothing left
+            names = write(tmp)
+        usual_permissions(tmp, directory=True)  # mkdtemp makes 0700; outdir may become it
+        if not outdir.exists():
+            os.replace(tmp, outdir)  # one atomic rename of the whole directory
+            tmp = None
+        else:
+            swap_files(tmp, outdir, names, stale(names) if stale else [], summary=summary)
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+    return names
+
+
+def swap_files(new: Path, outdir: Path, names: list[str], stale: list[str],
+               summary: str = "summary.json") -> None:
+    """Put ``new/<names>`` into ``outdir``, old results (and ``stale`` files) out, as one step.
+
+    The files in place are first moved aside into a sibling directory; if anything fails (or
+    the run is interrupted) before every new file is in place, the new ones are removed and the
+    old ones moved back, so ``outdir`` holds the old files whole or the new ones whole.
+    ``summary`` (the index of the files in place) is moved in last.
+    """
+    old = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.old-", dir=new.parent))
+    aside: list[str] = []
+    placed: list[str] = []
+    try:
+        for name in dict.fromkeys([*names, *stale]):
+            if (outdir / name).exists():
+                os.replace(outdir / name, old / name)
+                aside.append(name)
+        for name in sorted(names, key=lambda n: n == summary):
+            os.replace(new / name, outdir / name)
+            placed.append(name)
+    except BaseException:
+        for name in placed:
+            (outdir / name).unlink(missing_ok=True)
+        for name in aside:
+            os.replace(old / name, outdir / name)
+        raise
+    finally:
+        shutil.rmtree(old, ignore_errors=True)

@@ -19,16 +19,13 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..diskspace import full_disk_as_resource_error
 from ..errors import ConfigError
-from ..outdir import check_outdir, staging_parent, usual_permissions
+from ..outdir import check_outdir, write_staged
 from ..sim import simulate
 from ..sim.built import Program
 from ..sim.signals import SIG_SPEED, SIG_THETA, SPECIAL_SIGNALS
@@ -196,23 +193,12 @@ def write_controller(loop, outdir: str | os.PathLike, n_ticks: int) -> dict[str,
     files = {f"{STEM}.h": cprog.header, f"{STEM}.c": cprog.source, "replay.c": REPLAY_C,
              "Makefile": MAKEFILE, "controller.json": json.dumps(info, indent=2) + "\n"}
     outdir = check_outdir(outdir)
-    outdir.parent.mkdir(parents=True, exist_ok=True)
-    tmp: Path | None = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.tmp-",
-                                             dir=staging_parent(outdir)))
-    names = [*files, "trace.bin"]
-    try:
-        with full_disk_as_resource_error(outdir):  # a full disk: ResourceError, nothing left
-            for fname, text in files.items():
-                (tmp / fname).write_text(text, encoding="utf-8")
-            write_trace(trace, tmp / "trace.bin")
-        if not outdir.exists():
-            usual_permissions(tmp, directory=True)  # mkdtemp makes 0700
-            os.replace(tmp, outdir)
-            tmp = None
-        else:
-            for fname in names:
-                os.replace(tmp / fname, outdir / fname)
-    finally:
-        if tmp is not None:
-            shutil.rmtree(tmp, ignore_errors=True)
+
+    def write(tmp: Path) -> list[str]:
+        for fname, text in files.items():
+            (tmp / fname).write_text(text, encoding="utf-8")
+        write_trace(trace, tmp / "trace.bin")
+        return [*files, "trace.bin"]
+
+    names = write_staged(outdir, write)
     return {fname: outdir / fname for fname in names}

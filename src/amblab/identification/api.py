@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, SignalError
-from ..outdir import usual_permissions
+from ..outdir import write_staged
 from ..plants import Plant
 from ..plants.identified import identified_text, read_identified
 from .fit import STRUCTURES, PlantFit, fit_frf
@@ -156,9 +155,8 @@ class Identification:
         out = Path(outdir).absolute()
         if out.exists() and not out.is_dir():
             raise ConfigError("out", str(out), "a directory (or a path that does not exist)")
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-        try:
+
+        def write(tmp: Path) -> list[str]:
             names = ["frf.csv", "identify.json"]
             lines = [",".join((*FRF_COLUMNS, "mag_lo_db", "mag_hi_db"))]
             lines += [",".join(r) for r in self.frf_rows()]
@@ -172,14 +170,9 @@ class Identification:
             summ["files"] = names
             (tmp / "identify.json").write_text(json.dumps(summ, indent=2, allow_nan=False)
                                                + "\n", encoding="utf-8")
-            if not out.exists():
-                usual_permissions(tmp, directory=True)  # mkdtemp makes 0700
-                os.replace(tmp, out)
-            else:
-                for n in names:
-                    os.replace(tmp / n, out / n)
-        finally:
-            shutil.rmtree(tmp, ignore_errors=True)
+            return names
+
+        names = write_staged(out, write, summary="identify.json")
         return {n: out / n for n in names}
 
 

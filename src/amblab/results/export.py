@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import csv
 import os
-import shutil
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,10 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from ..diskspace import full_disk_as_resource_error
 from ..errors import ConfigError
-from ..outdir import usual_permissions
-from .io import check_outdir, staging_parent, swap_files
+from ..outdir import usual_permissions, write_staged
+from .io import check_outdir
 
 #: a Results, or any object shaped like one (annotations only: this module is below results)
 Results = Any
@@ -124,23 +122,10 @@ def write_csv(results: Results, outdir: str | os.PathLike, *,
     """
     names = _check_signals(results, signals)
     outdir = check_outdir(outdir)
-    outdir.parent.mkdir(parents=True, exist_ok=True)
     # every file into a temporary sibling first, then all moved in together (an interrupt
     # or a full disk leaves outdir as it was: no y.csv of a half-done export)
-    tmp: Path | None = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.csv-",
-                                             dir=staging_parent(outdir)))
-    try:
-        with full_disk_as_resource_error(outdir):  # a full disk: ResourceError, nothing left
-            names_out = _write_csv_files(results, tmp, names, tidy)
-        if not outdir.exists():
-            usual_permissions(tmp, directory=True)
-            os.replace(tmp, outdir)
-            tmp = None
-        else:
-            swap_files(tmp, outdir, names_out, [])
-    finally:
-        if tmp is not None:
-            shutil.rmtree(tmp, ignore_errors=True)
+    names_out = write_staged(outdir, lambda tmp: _write_csv_files(results, tmp, names, tidy),
+                             tag="csv")
     return [outdir / n for n in names_out]
 
 

@@ -43,8 +43,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
-import tempfile
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -53,9 +51,9 @@ import h5py
 import numpy as np
 
 from .._version import __version__
-from ..diskspace import ensure_space, full_disk_as_resource_error
+from ..diskspace import ensure_space
 from ..errors import ConfigError
-from ..outdir import MAX_OUTDIR_NAME_BYTES, staging_parent, usual_permissions
+from ..outdir import MAX_OUTDIR_NAME_BYTES, staging_parent, swap_files, write_staged
 from ..outdir import check_outdir as _check_outdir
 from .window import Window
 
@@ -411,21 +409,10 @@ def write_results(
         If ``outdir`` exists and is not a directory.
     """
     outdir = check_outdir(outdir)
-    outdir.parent.mkdir(parents=True, exist_ok=True)
-    tmp: Path | None = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.tmp-",
-                                             dir=staging_parent(outdir)))
-    try:
-        with full_disk_as_resource_error(outdir):  # a full disk: ResourceError, nothing left
-            names = _write_into(results, tmp, outdir, plots, figures, report, progress)
-        if not outdir.exists():
-            os.replace(tmp, outdir)  # one atomic rename of the whole directory
-            tmp = None
-        else:
-            stale = [n for n in _previous_files(outdir / _SUMMARY_FILE) if n not in names]
-            swap_files(tmp, outdir, names, stale)
-    finally:
-        if tmp is not None:
-            shutil.rmtree(tmp, ignore_errors=True)
+    names = write_staged(
+        outdir, lambda tmp: _write_into(results, tmp, outdir, plots, figures, report, progress),
+        stale=lambda names: [n for n in _previous_files(outdir / _SUMMARY_FILE)
+                             if n not in names], summary=_SUMMARY_FILE)
     return {name: outdir / name for name in names}
 
 
@@ -433,7 +420,6 @@ def _write_into(results: Results, tmp: Path, outdir: Path, plots: bool, figures,
                 report: bool, progress) -> list[str]:
     """The files of :func:`write_results` written into the staging directory ``tmp``;
     returns their names."""
-    usual_permissions(tmp, directory=True)  # mkdtemp makes 0700; outdir may become this dir
     ensure_space(tmp / _RESULTS_FILE, h5_size_bound(results), str(outdir / _RESULTS_FILE))
     summary = results.summary()
     # first: the figures compute Results.loop
@@ -464,35 +450,6 @@ def check_outdir(outdir: str | os.PathLike) -> Path:
     """:func:`amblab.outdir.check_outdir` for a run's files (``results.h5``, ``summary.json``
     must be files or absent)."""
     return _check_outdir(outdir, files=(_RESULTS_FILE, _SUMMARY_FILE))
-
-
-def swap_files(new: Path, outdir: Path, names: list[str], stale: list[str]) -> None:
-    """Put ``new/<names>`` into ``outdir``, old results (and ``stale`` figures) out, as one step.
-
-    The files in place are first moved aside into a sibling directory; if anything fails (or
-    the run is interrupted) before every new file is in place, the new ones are removed and the
-    old ones moved back, so ``outdir`` holds the old results whole or the new ones whole.
-    """
-    old = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.old-", dir=new.parent))
-    aside: list[str] = []
-    placed: list[str] = []
-    try:
-        for name in dict.fromkeys([*names, *stale]):
-            if (outdir / name).exists():
-                os.replace(outdir / name, old / name)
-                aside.append(name)
-        # summary.json last: it is the index of the results that are in place
-        for name in sorted(names, key=lambda n: n == _SUMMARY_FILE):
-            os.replace(new / name, outdir / name)
-            placed.append(name)
-    except BaseException:
-        for name in placed:
-            (outdir / name).unlink(missing_ok=True)
-        for name in aside:
-            os.replace(old / name, outdir / name)
-        raise
-    finally:
-        shutil.rmtree(old, ignore_errors=True)
 
 
 def _previous_files(summary_path: Path) -> list[str]:
