@@ -49,8 +49,10 @@ actuator and backup bearing of a plane at the same place:
   the low-frequency approximation of the diffusion of the field into the iron; for solid
   (non-laminated) iron the flux-to-current response is of half order (Knospe & Zhu (2011),
   IEEE Trans. Control Syst. Technol. 19(2) 327-336, "Performance limitations of
-  non-laminated magnetic suspension systems"), not built here. The coil's own voltage
-  equation is left without the eddy currents' back-EMF (the current loop holds the current);
+  non-laminated magnetic suspension systems"; the paper "Analytic model for a nonlaminated
+  cylindrical magnetic actuator including eddy currents" derives such a model and its
+  half-order simplification), not built here. The coil's own voltage equation is left
+  without the eddy currents' back-EMF (the current loop holds the current);
 * coils ``L i' = v - R i`` (constant ``L``), or with ``inductance_gap = 1`` the
   gap-dependent ``L(g) = L0 g0 / g`` of each magnet (``g = g0 -+ s``) with Faraday's
   ``d(L i)/dt = v - R i``: ``L i' = v - R i -+ i L s' / g`` (the motional EMF; it matters
