@@ -25,8 +25,7 @@ import pytest
 import amblab
 from amblab.errors import ScenarioError
 from amblab.scenario import example_text, scenario_from_dict
-from amblab.sweeps import sweep
-from amblab.sweeps.onset import onset_from_dict, onset_summary
+from amblab.sweeps import onset_from_dict, onset_summary, sweep
 
 G = 9.81
 MU = "backup_bearing.friction"
