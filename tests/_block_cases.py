@@ -311,6 +311,39 @@ def nl_rotor_gap():
     return _nl_rotor(True)
 
 
+def flex_rotor():
+    """A 2 kg modal rotor (4 rigid-body modes, one bending mode of 300 Hz per direction,
+    gyroscopic tilt coupling), nonlinear pairs: powered for 0.15 s with noisy commands (it
+    flies into its backup bearings), then unpowered: contact, friction, a free race."""
+    from amblab.plants.drop import Actuator, BackupBearing
+    from amblab.plants.flex_drop import FlexDropRotor
+
+    w = 2 * math.pi * 300.0
+    r2, rt = 1 / math.sqrt(2.0), 1 / math.sqrt(0.01)
+    tp = np.array([[r2, 0.1 * rt, 0, 0, 0.5, 0], [0, 0, r2, 0.1 * rt, 0, 0.5],
+                   [r2, -0.12 * rt, 0, 0, 0.4, 0], [0, 0, r2, -0.12 * rt, 0, 0.4]])
+    ts = tp.copy()
+    ts[:, 4:] *= 1.2
+    g = np.zeros((6, 6))
+    g[1, 3], g[3, 1] = 0.5, -0.5   # I_p / I_t
+    modal = {"k_modal": np.diag([0, 0, 0, 0, w * w, w * w]),
+             "c_modal": np.diag([0, 0, 0, 0, 0.02 * w, 0.02 * w]), "g_modal": g,
+             "t_plane": tp, "t_sensor": ts, "f_gravity": np.array([0, 0, math.sqrt(2.0), 0,
+                                                                      0, 0]),
+             "mass_kg": 2.0, "ip_kg_m2": 0.005}
+    act = Actuator(gap_m=5e-4, bias_a=0.5, k_mag_n_m2_a2=2e-6, f_sat_n=40.0)
+    rot = FlexDropRotor(modal, [act, act],
+                        BackupBearing(clearance_m=2.5e-4, k_c=1e7, d_c=500.0, mu=0.2,
+                                      j_race_kg_m2=1e-5, race_visc_n_m_s=1e-4,
+                                      race_coulomb_n_m=1e-3),
+                        unbalance_kg_m=[1e-5, 1e-5], unbalance_phase_rad=[0.0, 1.0])
+    b = LoopBuilder(DT)
+    b.signal("u", 5)
+    b.flex_rotor("R", rot.params(), u="u", y="y", substeps=4)
+    u = np.hstack([0.2 * _noise(23, 4), (np.arange(N) < N // 2)[:, None].astype(float)])
+    return b, {"u": u}, 20.0, 0.0
+
+
 CASES = {"plant": plant, "plant_speed_grid": plant_speed_grid, "plant_sparse": plant_sparse,
          "lti": lti, "lti_sparse": lti_sparse, "sched_sparse": sched_sparse,
          "sched_gain": sched_gain, "sum": sum_,
@@ -321,12 +354,12 @@ CASES = {"plant": plant, "plant_speed_grid": plant_speed_grid, "plant_sparse": p
          "angle_rc_mean": angle_rc_mean,
          "saturation": saturation, "touchdown": touchdown, "divergence": divergence,
          "quantize": quantize, "slew": slew, "nl_rotor": nl_rotor,
-         "nl_rotor_gap": nl_rotor_gap}
+         "nl_rotor_gap": nl_rotor_gap, "flex_rotor": flex_rotor}
 
 
 def kind_of(case: str) -> str:
     """The block kind a case exercises."""
-    for kind in ("plant", "lti", "sched", "resonator", "angle_rc", "nl_rotor"):
+    for kind in ("plant", "lti", "sched", "resonator", "angle_rc", "nl_rotor", "flex_rotor"):
         if case.startswith(kind):
             return "sched_lti" if kind == "sched" else kind
     return case

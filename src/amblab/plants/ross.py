@@ -182,6 +182,7 @@ def plant_from_ross(rotor, bearing_nodes: Sequence[int], sensor_nodes: Sequence[
     model.band_hz = band_hz
     system = _modal_system(model, b_f, k_amb, c_s, zeta)
     plant = _ross_plant(rotor, model, system, bearings, sensors, clearance_m, name)
+    plant.ross_amb = {"k_i": ki, "k_x": kx, "zeta": zeta}   # the contact model's (flex_drop)
     # a force F [N] at a bearing plane is the input-equivalent current F / k_i there (the
     # unbalance response, amblab.analysis.unbalance): plane -> (x input, y input, A per N)
     plant.plane_force_inputs = {pl.name: (f"d_i_x{pl.name}", f"d_i_y{pl.name}", 1.0 / k)

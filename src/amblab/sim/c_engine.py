@@ -286,7 +286,8 @@ def _emitters_tag() -> str:
     if not _EMITTERS:
         here = Path(__file__).parent
         files = sorted({*(here / "blocks").glob("*.py"), here / "cwriter.py",
-                        here / "nl_rotor_c.py", here / "signals.py", Path(__file__)})
+                        here / "nl_rotor_c.py", here / "flex_rotor_c.py", here / "signals.py",
+                        Path(__file__)})
         h = hashlib.sha256()
         for f in files:
             h.update(f.name.encode() + f.read_bytes())

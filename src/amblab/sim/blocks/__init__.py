@@ -42,6 +42,7 @@ KINDS = (
     "quantize",
     "slew",
     "nl_rotor",
+    "flex_rotor",
 )
 
 
