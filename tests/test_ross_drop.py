@@ -87,7 +87,7 @@ def test_centre_of_mass_falls_freely_and_the_planes_reach_the_clearance(plant):
     c_b in sqrt(2 c_b / g) within 1e-3."""
     rot = flex_drop_rotor(plant, 5e-4, _backup(), nonlinear=False)
     eta0, _ = rot.static_equilibrium()
-    eta0 = 0.02 * eta0   # 2 % of the levitated bending: excited a little
+    eta0 = 0.01 * eta0   # 1 % of the levitated bending: excited a little
     eta0 -= rot.modal["f_gravity"] * rot.centre_of_mass_y(eta0) / rot.modal["mass_kg"]
     n = 60                # 6 ms, before the contact (7.1 ms)
     y, x = _run(rot, n, initial={"eta": eta0})

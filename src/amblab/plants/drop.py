@@ -244,9 +244,9 @@ def contact_refusal(plant) -> str | None:
     A contact force needs bearing planes that take physical forces and the rotor's mass
     properties, carried by the rigid rotor of :mod:`amblab.sim.blocks.nl_rotor`: the Xu
     (2017) rigid rotor declares them (``Plant.rigid_rotor``: forces at the centre of mass
-    mapped to its stator planes). The MBC500's identified axes take input-equivalent voltages
-    and declare no mass; a ROSS rotor is flexible (its bending modes are states of the plant
-    the rigid block does not have).
+    mapped to its stator planes); a ROSS plant with two bearings carries its modal model
+    (forces at the bearing nodes; :mod:`amblab.sim.blocks.flex_rotor`). The MBC500's
+    identified axes take input-equivalent voltages and declare no mass.
     """
     name = str(getattr(plant, "name", "")).lower()
     if getattr(plant, "rigid_rotor", None) is not None:
@@ -255,11 +255,13 @@ def contact_refusal(plant) -> str | None:
         return ("the MBC500's identified axes take input-equivalent voltages [V], not forces "
                 "at its bearing planes, and it has no mass properties: a backup-bearing "
                 "contact force has nowhere to enter")
-    if name.startswith("ross"):
-        return ("a ROSS rotor is flexible: its bending modes at the bearing nodes are states "
-                "the rigid nonlinear rotor (nl_rotor: rigid body, two planes) does not carry, "
-                "so it cannot stand in for it; touchdown = 'contact' runs rigid rotors "
-                "(preset xu2017)")
+    if getattr(plant, "ross_model", None) is not None:
+        # a ROSS rotor: the flexible block (flex_rotor, plants/flex_drop.py) carries it
+        n = len(getattr(plant, "ross_nodes", {}).get("bearings", {}))
+        if n == 2 and getattr(plant, "ross_amb", None) is not None:
+            return None
+        return (f"a ROSS rotor in contact runs on two bearings (this one has {n}): the drop "
+                "report reads planes A and B")
     return (f"plant {name!r} declares no bearing-plane force inputs and mass properties "
             f"(Plant.rigid_rotor; plants that do: preset xu2017)")
 

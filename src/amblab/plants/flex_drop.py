@@ -26,7 +26,8 @@ import numpy as np
 from ..errors import ConfigError
 from .drop import Actuator, BackupBearing
 
-__all__ = ["FlexDropRotor", "flex_drop_rotor", "ross_modal_matrices"]
+__all__ = ["FlexDropRotor", "FlexContactModel", "flex_drop_rotor", "flex_contact_model",
+           "ross_modal_matrices"]
 
 
 def ross_modal_matrices(plant) -> dict:
@@ -171,3 +172,130 @@ def flex_drop_rotor(plant, gap_m: float, backup: BackupBearing, *, nonlinear: bo
     acts = [Actuator.from_stiffness(ki, kx, gap_m, **akw)
             for ki, kx in zip(modal["k_i"], modal["k_x"], strict=True)]
     return FlexDropRotor(modal, acts, backup, nonlinear=nonlinear, **kw)
+
+
+@dataclass
+class FlexContactModel:
+    """The flexible rotor standing in for a ROSS plant's linear path (``touchdown =
+    "contact"``; the runner's counterpart of :class:`~amblab.plants.drop.ContactModel`).
+
+    Attributes
+    ----------
+    rotor : FlexDropRotor
+    command_to_current : ndarray, shape (4, 4)
+        ``i_cmd`` (A x, A y, B x, B y) from the plant's inputs ``i_xA, i_yA, i_xB, i_yB``
+        (the identity: the plant's inputs are the coil control currents).
+    weight_current_a : ndarray, shape (4,)
+        Currents holding the weight with the bearing nodes centred
+        (:meth:`FlexDropRotor.static_equilibrium`).
+    eta0 : ndarray
+        The levitated modal deflection the run starts from.
+    outputs_from_rotor : ndarray, shape (4, 4)
+        The plant's outputs ``x_A, y_A, x_B, y_B`` from the block's sensor outputs.
+    spin_free : bool
+    notes : list of str
+    """
+
+    rotor: FlexDropRotor
+    command_to_current: np.ndarray
+    weight_current_a: np.ndarray
+    eta0: np.ndarray
+    outputs_from_rotor: np.ndarray
+    spin_free: bool
+    notes: list = field(default_factory=list)
+
+    def describe(self) -> dict:
+        """JSON-able parameters (``meta["contact"]``; the keys of ``ContactModel``'s)."""
+        r, c = self.rotor, self.rotor.backup
+        a = r.actuators[0]
+        return {"model": "flex_rotor (ROSS modal rotor, " + (
+                    "nonlinear AMB pairs" if r.nonlinear else "linear AMB law k_i i + k_x x")
+                + ", backup bearings at the AMB nodes)",
+                "modes": int(len(r.modal["f_gravity"])),
+                "actuator": {"gap_m": a.gap_m, "bias_a": a.bias_a, "k_i_n_per_a":
+                             a.k_i_n_per_a, "k_x_n_per_m": a.k_x_n_per_m,
+                             "saturation_force_n": a.f_sat_n, "coil_l_h": a.coil_l_h,
+                             "coil_r_ohm": a.coil_r_ohm, "amp_gain_v_per_a": a.amp_ka_v_a,
+                             "inductance": "gap" if a.inductance_gap else "constant",
+                             "amp_voltage_v": a.amp_v_max,
+                             "force": "nonlinear" if r.nonlinear else "linear"},
+                "backup_bearing": {"clearance_m": c.clearance_m, "contact": c.law,
+                                   "stiffness": c.k_c, "damping": c.d_c, "friction": c.mu,
+                                   "friction_velocity_m_s": c.v_eps_m_s,
+                                   "rotor_radius_m": c.r_rotor_m,
+                                   "race_inertia_kg_m2": c.j_race_kg_m2,
+                                   "race_viscous_n_m_s": c.race_visc_n_m_s,
+                                   "race_coulomb_n_m": c.race_coulomb_n_m},
+                "mass_kg": r.modal["mass_kg"], "ip_kg_m2": r.modal["ip_kg_m2"],
+                "gravity_m_s2": r.g_m_s2, "spin": "free" if self.spin_free else "driven",
+                "unbalance_kg_m": list(r.unbalance_kg_m),
+                "unbalance_phase_rad": list(r.unbalance_phase_rad),
+                "notes": list(self.notes)}
+
+
+def flex_contact_model(plant, actuator: dict | None = None, backup: dict | None = None, *,
+                       unbalance: tuple[complex, complex] = (0j, 0j)) -> FlexContactModel:
+    """The flexible rotor of a ROSS plant with two bearings (:class:`FlexContactModel`).
+
+    ``actuator`` / ``backup``: the validated ``[actuator]`` / ``[backup_bearing]`` values
+    (:mod:`amblab.scenario.contact`); missing keys are assumed and said in ``notes``: gap 1
+    mm (the bias ``i0 = k_x g0 / k_i``), coil 10 mH / 1 Ohm, a current loop of 2 kHz
+    bandwidth, 150 V, no saturation; backup clearance half the gap, linear contact 1e8 N/m
+    at damping ratio 0.2 on half the rotor's mass, ``mu = 0.1``, rotor radius 25 mm, race
+    2e-4 kg m^2 with 2e-3 N m s and 0.02 N m drag. ``unbalance``: plane unbalances ``U
+    e^(j phase)`` [kg m].
+    """
+    from ..errors import ScenarioError
+
+    act, bb = dict(actuator or {}), dict(backup or {})
+    modal = ross_modal_matrices(plant)
+    if len(modal["labels"]) != 2:
+        raise ScenarioError("limits.touchdown", "contact",
+                            f"a ROSS plant with two bearings (this one has "
+                            f"{len(modal['labels'])}: the drop table reads planes A, B)")
+    notes = []
+    gap = act.get("gap_m", 1e-3)
+    if "gap_m" not in act:
+        notes.append(f"gap {gap * 1e3:g} mm assumed (the plant declares none)")
+    coil_l, coil_r = act.get("coil_l_h", 0.01), act.get("coil_r_ohm", 1.0)
+    ka = act.get("amp_gain_v_per_a", 2 * np.pi * 2000.0 * coil_l - coil_r)
+    acts = []
+    for ki, kx in zip(modal["k_i"], modal["k_x"], strict=True):
+        i0 = act.get("bias_a", kx * gap / ki)   # Schweitzer & Maslen (2009) Eq. 2.41
+        acts.append(Actuator(gap_m=gap, bias_a=i0, k_mag_n_m2_a2=ki * gap**2 / (4 * i0),
+                             f_sat_n=act.get("saturation_force_n", 0.0), coil_l_h=coil_l,
+                             coil_r_ohm=coil_r, amp_ka_v_a=ka,
+                             amp_v_max=act.get("amp_voltage_v", 150.0),
+                             inductance_gap=act.get("inductance", "constant") == "gap"))
+    cb = bb.get("clearance_m", 0.5 * gap)
+    if not cb < gap:
+        raise ScenarioError("backup_bearing.clearance_m", cb,
+                            f"a backup clearance smaller than the magnetic gap {gap} m")
+    law = bb.get("contact", "linear")
+    kc = bb.get("stiffness", 1e8)
+    if "damping" in bb:
+        dc = bb["damping"]
+    elif law == "linear":   # d_c = 2 zeta sqrt(k_c m) on half the rotor's mass
+        dc = 2 * bb.get("damping_ratio", 0.2) * np.sqrt(kc * modal["mass_kg"] / 2)
+    else:
+        dc = 0.0
+    back = BackupBearing(clearance_m=cb, k_c=kc, d_c=dc, law=law, mu=bb.get("friction", 0.1),
+                         v_eps_m_s=bb.get("friction_velocity_m_s", 1e-2),
+                         r_rotor_m=bb.get("rotor_radius_m", 0.025),
+                         j_race_kg_m2=bb.get("race_inertia_kg_m2", 2e-4),
+                         race_visc_n_m_s=bb.get("race_viscous_n_m_s", 2e-3),
+                         race_coulomb_n_m=bb.get("race_coulomb_n_m", 0.02))
+    free = bb.get("spin", "free") == "free"
+    rot = FlexDropRotor(modal, acts, back, nonlinear=act.get("force", "nonlinear") ==
+                        "nonlinear", g_m_s2=bb.get("gravity_m_s2", 9.81), spin_free=free,
+                        unbalance_kg_m=[abs(u) for u in unbalance],
+                        unbalance_phase_rad=[float(np.angle(u)) for u in unbalance])
+    rot.params()  # the law checked
+    eta0, i_ff = rot.static_equilibrium()
+    notes += [f"coil {coil_l * 1e3:g} mH / {coil_r:g} Ohm, amplifier {ka:.4g} V/A (current "
+              f"bandwidth (K_a + R)/L = {(ka + coil_r) / coil_l:.6g} rad/s)",
+              "backup bearings at the AMB nodes; K, C of ROSS at standstill, the gyroscopic "
+              "term at the rotor's speed",
+              "the rotor starts levitated in its static deflection under gravity, the weight "
+              "held by a constant current feed-forward (the linear plant has no gravity)"]
+    return FlexContactModel(rot, np.eye(4), i_ff, eta0, np.eye(4), free, notes)

@@ -32,11 +32,13 @@ import numpy as np
 
 from ..errors import ScenarioError
 from ..plants.drop import ContactModel, contact_model
+from ..sim.blocks import flex_rotor as flex
 from ..sim.blocks.nl_rotor import OUTPUT_UNITS
 from ..sim.frozen import PLANT_ENTRY
 
 __all__ = ["ContactPlan", "contact_plan", "add_contact_plant", "add_sensor_faults",
-           "controller_off_s", "healthy_program", "DROP_SIGNALS", "FAULT_GATE"]
+           "controller_off_s", "healthy_program", "DROP_SIGNALS", "FLEX_DROP_SIGNALS",
+           "FAULT_GATE"]
 
 #: recorded drop signals: name -> (first, last + 1 output of nl_rotor, channel names)
 DROP_SIGNALS = {
@@ -50,6 +52,10 @@ DROP_SIGNALS = {
     "dissipated_energy": (17, 19, ["A", "B"]),
     "integration_error": (19, 20, ["err"]),
 }
+#: the same signals off a ROSS rotor's flex_rotor (two planes A, B): name -> (first, last +
+#: 1 output of flex_rotor, channel names)
+FLEX_DROP_SIGNALS = {
+    name: (*flex.output_spans(2)[name], ch) for name, (_, _, ch) in DROP_SIGNALS.items()}
 #: name prefix of the event gates (held on in the healthy program)
 FAULT_GATE = "fault:"
 
@@ -62,11 +68,18 @@ class ContactPlan:
     disturbances: list
     exo: dict = field(default_factory=dict)   # name -> (width, fn(t_s) -> (n, width))
     substeps: int = 10
+    kind: str = "nl_rotor"   # or "flex_rotor" (a ROSS plant: plants.flex_drop)
+
+    @property
+    def signals(self) -> dict:
+        """Drop signal -> (first, last + 1 output of the rotor block, channel names)."""
+        return FLEX_DROP_SIGNALS if self.kind == "flex_rotor" else DROP_SIGNALS
 
     def channels(self) -> dict:
         """Drop signal -> (channel names, units)."""
-        return {name: (list(ch), list(OUTPUT_UNITS[a:b]))
-                for name, (a, b, ch) in DROP_SIGNALS.items()}
+        units = flex.output_units(2) if self.kind == "flex_rotor" else OUTPUT_UNITS
+        return {name: (list(ch), list(units[a:b]))
+                for name, (a, b, ch) in self.signals.items()}
 
 
 def _unbalance(scn, plant, rot_z: tuple[float, float]) -> tuple[tuple[complex, complex], list]:
@@ -103,15 +116,56 @@ def _unbalance(scn, plant, rot_z: tuple[float, float]) -> tuple[tuple[complex, c
     return (ua, ub), keep
 
 
+def _ross_unbalance(scn, plant) -> tuple[tuple[complex, complex], list]:
+    """Plane unbalances [kg m] of a ROSS plant's contact loop from the scenario's unbalance
+    forces on a plane's input-equivalent channels ``[d_i_x<P>, d_i_y<P>]`` (amplitude [A per
+    (rad/s)^2] times the plane's ``k_i``: ``U`` [kg m]); the disturbances left (None in place
+    of those taken)."""
+    planes = {(f"d_i_x{p}", f"d_i_y{p}"): j for j, p in enumerate(("A", "B"))}
+    ki = plant.ross_amb["k_i"]
+    u = [0j, 0j]
+    keep = []
+    for i, d in enumerate(scn.disturbances):
+        if d.where != "input":
+            keep.append(d)
+            continue
+        ch = tuple(d.channels)
+        if d.type != "unbalance" or d.kind != "force" or ch not in planes:
+            raise ScenarioError(f"disturbance[{i}]", d.type,
+                                "with touchdown = 'contact' on a ROSS rotor: sensor "
+                                "disturbances, unbalance runouts and unbalance forces on "
+                                "[d_i_xA, d_i_yA] or [d_i_xB, d_i_yB] (the flexible rotor "
+                                "has no other input for forces)")
+        h = d.harmonic
+        if h.whirl != "forward" or h.order != 1:
+            raise ScenarioError(f"disturbance[{i}].whirl", h.whirl,
+                                "a forward 1x unbalance with touchdown = 'contact'")
+        keep.append(None)
+        j = planes[ch]
+        u[j] += ki[j] * h.amplitude * complex(math.cos(h.phase_rad), math.sin(h.phase_rad))
+    return (u[0], u[1]), keep
+
+
 def contact_plan(scn, plant) -> ContactPlan:
     """The contact model of a scenario's plant (refused with the reason: MBC500, ROSS, ...)
     and its exogenous ``power`` and ``i_ff``."""
     from ..plants.drop import refuse_contact
 
     refuse_contact(plant)
-    p = plant.rigid_rotor
-    uab, keep = _unbalance(scn, plant, (p.l_m_m, -p.l_m_m))
-    model = contact_model(plant, scn.actuator, scn.backup_bearing, unbalance=uab)
+    if getattr(plant, "ross_model", None) is not None:
+        from ..plants.flex_drop import flex_contact_model
+
+        uab, keep = _ross_unbalance(scn, plant)
+        model = flex_contact_model(plant, scn.actuator, scn.backup_bearing, unbalance=uab)
+        kind = "flex_rotor"
+    else:
+        if scn.actuator and scn.actuator.get("force", "nonlinear") != "nonlinear":
+            raise ScenarioError("actuator.force", scn.actuator["force"],
+                                "'nonlinear' (the linear law is for ROSS rotors: flex_rotor)")
+        p = plant.rigid_rotor
+        uab, keep = _unbalance(scn, plant, (p.l_m_m, -p.l_m_m))
+        model = contact_model(plant, scn.actuator, scn.backup_bearing, unbalance=uab)
+        kind = "nl_rotor"
     t_pow = min((e.t_s for e in scn.events if e.type == "power_loss"), default=math.inf)
     dt = scn.dt_s
     w = model.weight_current_a
@@ -122,7 +176,8 @@ def contact_plan(scn, plant) -> ContactPlan:
     def i_ff(t):
         return np.broadcast_to(w, (len(t), 4)).copy()
 
-    return ContactPlan(model, keep, {"power": (1, power), "i_ff": (4, i_ff)}, scn.substeps)
+    return ContactPlan(model, keep, {"power": (1, power), "i_ff": (4, i_ff)}, scn.substeps,
+                       kind)
 
 
 def controller_off_s(events) -> float:
@@ -143,11 +198,18 @@ def add_contact_plant(b, plan: ContactPlan, u_sig: str, events, spin0_hz: float)
         b.specs[-1].name = FAULT_GATE + "i_cmd"
     else:
         b.sum("i_cmd", [("i_tot", 1.0)])
-    b.nl_rotor("rotor", m.rotor.params(), u=["i_cmd", "power"], y="rotor",
-               substeps=plan.substeps, error_check=True,
-               initial={"spin0_hz": float(spin0_hz)})
-    b.gain("sensors", m.outputs_from_rotor, u="rotor[0:8]", y="y_p")
-    for name, (a, c, _) in DROP_SIGNALS.items():
+    if plan.kind == "flex_rotor":   # a ROSS rotor, levitated in its static deflection
+        b.flex_rotor("rotor", m.rotor.params(), u=["i_cmd", "power"], y="rotor",
+                     substeps=plan.substeps, error_check=True,
+                     initial={"eta": m.eta0, "spin0_hz": float(spin0_hz)})
+        a, c = flex.output_spans(2)["sensor"]
+        b.gain("sensors", m.outputs_from_rotor, u=f"rotor[{a}:{c}]", y="y_p")
+    else:
+        b.nl_rotor("rotor", m.rotor.params(), u=["i_cmd", "power"], y="rotor",
+                   substeps=plan.substeps, error_check=True,
+                   initial={"spin0_hz": float(spin0_hz)})
+        b.gain("sensors", m.outputs_from_rotor, u="rotor[0:8]", y="y_p")
+    for name, (a, c, _) in plan.signals.items():
         b.sum(name, [(f"rotor[{a}:{c}]", 1.0)])
     return "y_p"
 

@@ -20,6 +20,8 @@ values::
                                #   default 4 x the bias force)
     inductance = "constant"    # | "gap": L(g) = L0 g0 / g per magnet, with its motional
                                #   EMF (coil_l_h is L0)
+    force = "nonlinear"        # | "linear": f = k_i i + k_x x, cut at a power loss (ROSS
+                               #   rotors only: flex_rotor's amode 0)
 
     [backup_bearing]
     clearance_m = 2e-4         # radial clearance c_b [m] (< gap_m)
@@ -62,7 +64,7 @@ BACKUP_KEYS = {"clearance_m": (0.0, True), "stiffness": (0.0, True),
                "race_viscous_n_m_s": (0.0, False), "race_coulomb_n_m": (0.0, False),
                "gravity_m_s2": (0.0, False)}
 _CHOICES = {"contact": ("linear", "hertz"), "spin": ("free", "driven")}
-_ACT_CHOICES = {"inductance": ("constant", "gap")}
+_ACT_CHOICES = {"inductance": ("constant", "gap"), "force": ("nonlinear", "linear")}
 
 
 def _numbers(table: Mapping, fld: str, keys: dict, extra: tuple[str, ...] = ()) -> dict:

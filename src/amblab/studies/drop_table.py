@@ -78,7 +78,8 @@ def drop_table(results) -> dict:
         "integration": f"classical RK4, {c['substeps']} substeps per tick, inputs held over "
                        "the tick; error estimate |x_h - x_2h| / 15 of the plane "
                        "displacements (local, per tick; a running maximum)",
-        "certificate_covers": "the linearized loop before the faults (nl_rotor about the "
+        "certificate_covers": f"the linearized loop before the faults ("
+                              f"{str(c.get('model', 'nl_rotor')).split(' ')[0]} about the "
                               "centred rotor at bias; no contact, saturation or power loss)",
         "spin_hz": {"first": float(sig["spin_hz"][0]), "last": float(sig["spin_hz"][-1])},
         "whirl_window_s": WINDOW_S,
