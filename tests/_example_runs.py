@@ -10,3 +10,4 @@ SHARED_EXAMPLES = ("xu-2017", "okada-turn-on", "okada-speeds", "okada-ramp",
 SHARED_EXAMPLES += ("commissioning-rig", "commissioning", "balancing-rotor")  # issue 23
 SHARED_EXAMPLES += ("ross-design-review",)  # issue 20: tests/test_unbalance_response.py
 SHARED_EXAMPLES += ("rotor-drop",)  # issue 25: tests/test_contact_scenario.py
+SHARED_EXAMPLES += ("ross-rotor-drop",)  # issue 25 (ROSS): tests/test_ross_drop.py

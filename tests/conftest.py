@@ -18,6 +18,7 @@ SHARED_RUN_GROUPS = {
     "test_okada.py": "run-okada",
     "test_kang_tsao_examples.py": "run-kang-tsao",
     "test_ross.py": "run-ross",
+    "test_ross_drop.py": "run-ross-drop",
     "test_commissioning.py": "run-commissioning",
     "test_identify.py": "run-commissioning",
     "test_balance.py": "run-balancing",
@@ -29,6 +30,7 @@ EXAMPLE_GROUPS = {"xu-2017": "run-xu-2017", "okada-turn-on": "run-okada",
                   "okada-speeds": "run-okada", "okada-ramp": "run-okada",
                   "kang-tsao-2016-constant": "run-kang-tsao",
                   "kang-tsao-2016-varying": "run-kang-tsao", "ross-amb-rotor": "run-ross",
+                  "ross-rotor-drop": "run-ross-drop",
                   "commissioning-rig": "run-commissioning", "commissioning": "run-commissioning",
                   "balancing-rotor": "run-balancing", "methods-shootout": "run-shootout"}
 

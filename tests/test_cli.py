@@ -332,7 +332,7 @@ def test_golden_fingerprints_cover_the_examples_of_6b2f9b9():
         names = {k.split("|", 1)[0] for k in g.files}
     assert names == {"kang-tsao-2016-constant", "kang-tsao-2016-varying", "mbc500-lqgi",
                      "mbc500-lqgi-ramp", "okada-ramp", "okada-speeds", "okada-turn-on",
-                     "xu-2017", "ross-design-review", "rotor-drop"}
+                     "xu-2017", "ross-design-review", "rotor-drop", "ross-rotor-drop"}
     assert names <= set(example_names())
 
 

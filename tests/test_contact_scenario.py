@@ -59,7 +59,7 @@ def test_a_contact_scenario_is_refused_naming_the_field_before_any_simulation(
     assert words in str(exc.value)
 
 
-def test_a_ross_rotor_is_refused_naming_why():
+def test_a_ross_rotor_on_three_bearings_is_refused_naming_why():
     from amblab.plants.drop import contact_refusal
     from amblab.plants.rigid_rotor import rigid_rotor_plant
 
@@ -67,8 +67,13 @@ def test_a_ross_rotor_is_refused_naming_why():
     ross = scenario_from_dict(tomllib.loads(example_text("ross-amb-rotor")))
     from amblab.runner import resolve_plant
 
-    why = contact_refusal(resolve_plant(ross.plant))
-    assert "flexible" in why and "bending modes" in why
+    plant = resolve_plant(ross.plant)
+    assert contact_refusal(plant) is None   # two bearings: flex_rotor (test_ross_drop.py)
+    from amblab.plants import Plant
+
+    three = Plant.from_ross(plant.ross_model.rotor, [1, 4, 7], modes=8, k_i=100.0, k_x=2e5)
+    why = contact_refusal(three)
+    assert "two bearings" in why and "has 3" in why
 
 
 @pytest.fixture(scope="module")

@@ -163,3 +163,33 @@ def test_a_stiff_shaft_on_its_rigid_modes_is_the_rigid_nl_rotor():
     yr = simulate(b.build(), n, exo={"u": np.zeros((n, 5))}, speed_hz=100.0)["y"]
     assert np.max(yr[:, 8:10]) > 10.0     # in contact
     assert np.max(np.abs(yf[:, 0:4] - yr[:, 0:4])) <= 1e-6 * CB
+
+
+@pytest.fixture(scope="module")
+def drop_run(example_run):
+    return example_run("ross-rotor-drop")
+
+
+def test_the_ross_rotor_drop_comes_to_rest_carrying_its_weight(drop_run):
+    """The built-in ross-rotor-drop: after the trip the rotor rubs in its backup bearings;
+    over the last 0.2 s the vertical parts of the two planes' normal forces carry its weight
+    (m g = 192.6 N, ROSS's rotor mass 19.6287 kg; the friction's vertical part, mu N sin of
+    the ~6 degree contact angle, is under 1 %), shared equally by the symmetric rotor's
+    planes (the lever rule)."""
+    _, res = drop_run
+    c = res.meta["contact"]
+    assert c["model"].startswith("flex_rotor") and c["modes"] == 8
+    t = np.asarray(res.time_s)
+    late = t >= t[-1] - 0.2
+    n = np.asarray(res.signals["contact_force"])[late]
+    p = np.asarray(res.signals["plane_displacement"])[late]
+    weight = c["mass_kg"] * G
+    assert weight == pytest.approx(19.6287 * G, rel=1e-4)
+    up = [np.mean(n[:, k] * -p[:, 2 * k + 1] / np.hypot(p[:, 2 * k], p[:, 2 * k + 1]))
+          for k in range(2)]
+    assert sum(up) == pytest.approx(weight, rel=0.01)
+    assert up[0] == pytest.approx(up[1], rel=0.02)
+    drop = res.tables["drop"]
+    assert drop["max_error_estimate_m"] < 1e-9
+    assert "flex_rotor" in drop["certificate_covers"]
+    assert drop["spin_hz"]["last"] < drop["spin_hz"]["first"] == 90.0   # spin-down
