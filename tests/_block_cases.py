@@ -311,10 +311,10 @@ def nl_rotor_gap():
     return _nl_rotor(True)
 
 
-def flex_rotor():
+def flex_case_rotor(nonlinear: bool = True):
     """A 2 kg modal rotor (4 rigid-body modes, one bending mode of 300 Hz per direction,
-    gyroscopic tilt coupling), nonlinear pairs: powered for 0.15 s with noisy commands (it
-    flies into its backup bearings), then unpowered: contact, friction, a free race."""
+    gyroscopic tilt coupling ``I_p / I_t = 0.5``) on two planes with pairs and backup
+    bearings (a ``FlexDropRotor``)."""
     from amblab.plants.drop import Actuator, BackupBearing
     from amblab.plants.flex_drop import FlexDropRotor
 
@@ -332,11 +332,19 @@ def flex_rotor():
                                                                       0, 0]),
              "mass_kg": 2.0, "ip_kg_m2": 0.005}
     act = Actuator(gap_m=5e-4, bias_a=0.5, k_mag_n_m2_a2=2e-6, f_sat_n=40.0)
-    rot = FlexDropRotor(modal, [act, act],
-                        BackupBearing(clearance_m=2.5e-4, k_c=1e7, d_c=500.0, mu=0.2,
-                                      j_race_kg_m2=1e-5, race_visc_n_m_s=1e-4,
-                                      race_coulomb_n_m=1e-3),
-                        unbalance_kg_m=[1e-5, 1e-5], unbalance_phase_rad=[0.0, 1.0])
+    return FlexDropRotor(modal, [act, act],
+                         BackupBearing(clearance_m=2.5e-4, k_c=1e7, d_c=500.0, mu=0.2,
+                                       j_race_kg_m2=1e-5, race_visc_n_m_s=1e-4,
+                                       race_coulomb_n_m=1e-3),
+                         nonlinear=nonlinear, unbalance_kg_m=[1e-5, 1e-5],
+                         unbalance_phase_rad=[0.0, 1.0])
+
+
+def flex_rotor():
+    """The modal rotor of :func:`flex_case_rotor`, nonlinear pairs: powered for 0.15 s with
+    noisy commands (it flies into its backup bearings), then unpowered: contact, friction, a
+    free race."""
+    rot = flex_case_rotor()
     b = LoopBuilder(DT)
     b.signal("u", 5)
     b.flex_rotor("R", rot.params(), u="u", y="y", substeps=4)

@@ -165,3 +165,16 @@ class LoopBuilder:
     ) -> None:
         """Rigid rotor on nonlinear AMBs and backup bearings, RK4 between ticks. (block kind
         ``nl_rotor``)"""
+    def flex_rotor(
+        self,
+        name: str,
+        params: Mapping,
+        u: str | Sequence[str],
+        y: str,
+        substeps: int = ...,
+        error_check: bool = ...,
+        initial: Mapping | None = ...,
+        locate_contact: bool = ...,
+    ) -> None:
+        """Flexible modal rotor on AMBs and backup bearings, RK4 between ticks. (block kind
+        ``flex_rotor``)"""
