@@ -193,3 +193,36 @@ def test_the_ross_rotor_drop_comes_to_rest_carrying_its_weight(drop_run):
     assert drop["max_error_estimate_m"] < 1e-9
     assert "flex_rotor" in drop["certificate_covers"]
     assert drop["spin_hz"]["last"] < drop["spin_hz"]["first"] == 90.0   # spin-down
+
+
+def test_the_linear_law_contact_loop_certifies_as_the_ross_plants_loop():
+    """ross-rotor-drop with ``[actuator] force = "linear"``: the contact loop's linearization
+    (flex_rotor with active = 0, RK4) is the ROSS plant's loop, so its certificate equals the
+    spectral radius of the same PID on the linear plant (exact ZOH) to 1e-6; with the
+    nonlinear pairs the 2 kHz current loop moves it (a different loop: not equal)."""
+    import tomllib
+
+    from amblab.runner import build_loop
+    from amblab.scenario import example_text, scenario_from_dict
+    from amblab.sim.certify import certify
+
+    d = tomllib.loads(example_text("ross-rotor-drop"))
+    d["simulation"]["duration_s"] = 0.2
+    d["analysis"] = {"orders": [1], "signals": ["y"]}
+    lin = tomllib.loads(example_text("ross-rotor-drop"))
+    for k in ("limits", "event", "actuator", "backup_bearing"):
+        lin.pop(k)
+    lin["simulation"].pop("substeps")
+    lin["simulation"]["duration_s"] = 0.2
+    lin["analysis"] = d["analysis"]
+    rho_plant = float(np.max(certify(build_loop(scenario_from_dict(lin),
+                                                stability_report=False).program,
+                                     [90.0]).spectral_radius))
+    d["actuator"]["force"] = "linear"
+    loop = build_loop(scenario_from_dict(d), stability_report=False).analysed()
+    rho = float(np.max(certify(loop.program, [90.0]).spectral_radius))
+    assert rho == pytest.approx(rho_plant, abs=1e-6)
+    d["actuator"]["force"] = "nonlinear"
+    loop = build_loop(scenario_from_dict(d), stability_report=False).analysed()
+    rho_nl = float(np.max(certify(loop.program, [90.0]).spectral_radius))
+    assert rho_nl < 1 and abs(rho_nl - rho_plant) > 1e-6
