@@ -30,7 +30,7 @@ def test_linearized_block_is_its_python_control_twin(nonlinear):
     python-control's exact ZOH of the same linear equations, open loop for 20 ms: plane,
     sensor and current outputs."""
     n = 200
-    prog = linearized(_prog(flex_case_rotor(nonlinear)))
+    prog = linearized(_prog(flex_case_rotor(nonlinear), substeps=20))  # the coils: 1e4 rad/s
     u = np.zeros((n, 5))
     u[:, :4] = 1e-3 * np.random.default_rng(3).standard_normal((n, 4))
     y = simulate(prog, n, exo={"u": u}, speed_hz=50.0, theta_rad=0.0)["y"][:, :12]

@@ -94,7 +94,8 @@ def test_centre_of_mass_falls_freely_and_the_planes_reach_the_clearance(plant):
     eta, _ = _modal_state(rot, x)
     t_n = n * DT
     y_cm = rot.centre_of_mass_y(eta)
-    # to 1e-7 of the fall: the rigid modes carry a round-off stiffness of ~1e-9 1/s^2
+    # to 1e-7 of the fall (measured 5.1e-9: how well the eigensolver's rigid-body modes
+    # hold the unit translation r_y, the same undeformed)
     assert abs(y_cm - (rot.centre_of_mass_y(eta0) - G * t_n**2 / 2)) <= 1e-7 * G * t_n**2 / 2
     y, _ = _run(rot, 100, initial={"eta": eta0})
     ya = y[:, 1]
