@@ -43,6 +43,7 @@ def _drop(**over) -> dict:
     ({"limits": {"touchdown": "stop"}}, "event[0].type", "touchdown = 'contact'"),
     ({"backup_bearing": {"friction": -0.1}}, "backup_bearing.friction", ">="),
     ({"actuator": {"gap": 1e-3}}, "actuator.gap", "gap_m"),
+    ({"actuator": {"force": "linear"}}, "actuator.force", "ROSS rotors"),
 ])
 def test_a_contact_scenario_is_refused_naming_the_field_before_any_simulation(
         change, field, words, monkeypatch):

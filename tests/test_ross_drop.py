@@ -227,3 +227,22 @@ def test_the_linear_law_contact_loop_certifies_as_the_ross_plants_loop():
     loop = build_loop(scenario_from_dict(d), stability_report=False).analysed()
     rho_nl = float(np.max(certify(loop.program, [90.0]).spectral_radius))
     assert rho_nl < 1 and abs(rho_nl - rho_plant) > 1e-6
+
+
+@pytest.mark.parametrize("change, field, words", [
+    ({"disturbance": [{"type": "unbalance", "kind": "force", "amplitude": 1e-7,
+                       "channels": ["d_i_xA", "d_i_yB"]}]}, "disturbance[0]", "d_i_xB"),
+    ({"actuator": {"gap_m": 2e-4}}, "backup_bearing.clearance_m", "smaller than the magnetic"),
+])
+def test_a_ross_contact_scenario_is_refused_naming_the_field(change, field, words):
+    import tomllib
+
+    from amblab.errors import ScenarioError
+    from amblab.runner import build_loop
+    from amblab.scenario import example_text, scenario_from_dict
+
+    d = tomllib.loads(example_text("ross-rotor-drop"))
+    d.update(change)
+    with pytest.raises(ScenarioError) as exc:
+        build_loop(scenario_from_dict(d), stability_report=False)
+    assert exc.value.field == field and words in str(exc.value)
