@@ -10,7 +10,8 @@ by a scenario's ``[limits]`` table (SI units in the names)::
                                   # | "contact": the rotor runs on into its backup bearings
                                   # ([actuator], [backup_bearing]: scenario/contact.py; refused
                                   # by plants without force inputs at their planes, e.g. the
-                                  # MBC500, and by flexible ROSS rotors; issue 25)
+                                  # MBC500; ROSS rotors on two bearings run as the
+                                  # flexible flex_rotor; issue 25)
     amp_voltage_v = 10.0          # amplifier output limit +-V on the control inputs in V
     amp_current_a = 3.0           # +-A on the control inputs in A (current-commanded)
     slew_v_per_s = 2.0e5          # slew-rate limit of the inputs in V [V/s]
