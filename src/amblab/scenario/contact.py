@@ -6,7 +6,8 @@ AMB pairs with bias, saturation, coils and voltage amplifiers; backup bearings) 
 :func:`amblab.plants.drop.contact_model`. Every key is optional; the defaults come from the
 plant where it declares them (``k_i``, ``k_x``, the amplifiers' DC gain and bandwidth, the
 mass properties) and otherwise from :func:`amblab.plants.drop.xu2017_drop_rotor`'s assumed
-values::
+values (a ROSS plant on two bearings: the flexible :mod:`amblab.sim.blocks.flex_rotor` built
+by :func:`amblab.plants.flex_drop.flex_contact_model`, whose assumed values it states)::
 
     [actuator]
     gap_m = 4e-4               # nominal air gap g0 [m]
