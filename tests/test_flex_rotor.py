@@ -76,3 +76,32 @@ def test_bad_parameters_are_refused_naming_the_field():
     with pytest.raises(ConfigError, match="inputs"):
         b.flex_rotor("R", p, u="u[0:4]", y="y")
         b.build()
+
+
+def test_rolling_backward_whirl_in_a_fixed_race_at_omega_r_over_cb():
+    """No gravity, race fixed (J_r = 0), mu 0.3, 1 Hz spin held, started against the race at
+    the rolling speed: the planes whirl backward at -Omega R / c_b (-80 Hz, R = 20 mm, c_b
+    = 0.25 mm) within 2 %, the bending mode (300 Hz) along."""
+    from dataclasses import replace
+
+    rot = flex_case_rotor(nonlinear=False)
+    cb, r_rot, f_spin = rot.backup.clearance_m, 0.02, 1.0
+    rot.g_m_s2 = 0.0
+    rot.backup = replace(rot.backup, k_c=1e8, mu=0.3, r_rotor_m=r_rot, j_race_kg_m2=0.0)
+    rot.backup = rot.backup.with_zeta(0.2, 1.0)     # half the 2 kg rotor per plane
+    rot.unbalance_kg_m = [0.0, 0.0]
+    v0 = -2 * math.pi * f_spin * r_rot
+    sq = math.sqrt(2.0)          # the translation modes: x = eta / sqrt(m)
+    b = LoopBuilder(1e-4)
+    b.signal("u", 5)
+    b.flex_rotor("R", rot.params(), u="u", y="y", substeps=10,
+                 initial={"eta": [sq * cb, 0, 0, 0, 0, 0], "eta_dot": [0, 0, sq * v0, 0, 0, 0]})
+    n = 3000
+    y = simulate(b.build(), n, exo={"u": np.zeros((n, 5))}, speed_hz=f_spin)["y"]
+    w_expect = 2 * math.pi * f_spin * r_rot / cb          # [rad/s], backward
+    for col in (0, 2):
+        phi = np.unwrap(np.arctan2(y[:, col + 1], y[:, col]))
+        late = slice(1500, n)
+        w = np.polyfit(np.arange(n)[late] * 1e-4, phi[late], 1)[0]
+        assert w < 0
+        assert abs(-w / w_expect - 1) <= 0.02
