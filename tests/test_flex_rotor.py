@@ -105,3 +105,32 @@ def test_rolling_backward_whirl_in_a_fixed_race_at_omega_r_over_cb():
         w = np.polyfit(np.arange(n)[late] * 1e-4, phi[late], 1)[0]
         assert w < 0
         assert abs(-w / w_expect - 1) <= 0.02
+
+
+def test_one_hertz_bounce_without_damping_or_friction_returns_the_energy():
+    """Hertz contact (k_c 1e10 N/m^1.5, no Hunt-Crossley damping), modal damping 0, mu 0, no
+    spin: dropped from rest, after one bounce the energy (kinetic + strain + gravity, from the
+    modal state) is back to 0 to 1e-6 of m g c_b."""
+    from dataclasses import replace
+
+    from amblab.sim.blocks.flex_rotor import output_spans
+    from amblab.sim.simulate import initial_state
+
+    rot = flex_case_rotor(nonlinear=False)
+    rot.modal = {**rot.modal, "c_modal": np.zeros((6, 6))}
+    rot.backup = replace(rot.backup, law="hertz", k_c=1e10, d_c=0.0, mu=0.0)
+    rot.unbalance_kg_m = [0.0, 0.0]
+    b = LoopBuilder(1e-4)
+    b.signal("u", 5)
+    b.flex_rotor("R", rot.params(), u="u", y="y", substeps=20)
+    prog = b.build()
+    st = initial_state(prog)
+    n = 160
+    y = simulate(prog, n, exo={"u": np.zeros((n, 5))}, state=st)["y"]
+    a, c = output_spans(2)["penetration"]
+    assert np.any(y[:, a:c] > 0) and np.all(y[-10:, a:c] <= 0)   # one bounce, then aloft
+    x = st.state[prog.state_slices["R"][0][0]:]
+    eta, v = x[:6], x[6:12]
+    e = 0.5 * v @ v + 0.5 * eta @ rot.modal["k_modal"] @ eta + \
+        rot.g_m_s2 * rot.modal["f_gravity"] @ eta
+    assert abs(e) <= 1e-6 * rot.modal["mass_kg"] * rot.g_m_s2 * rot.backup.clearance_m
