@@ -156,6 +156,8 @@ class LoopReport:
                           "on" if self.with_plugins is not None else "off (see note)")
         out["speed_range_hz"] = [float(v) for v in self.speed_range_hz]
         out["speed_dependent"] = dict(self.speed_dependent)
+        if not self.verdict.complete:  # a sweep point's report: margins not computed (NaN)
+            out["complete"] = False
         if self.note:
             out["note"] = self.note
         if self.with_plugins is not None:
@@ -166,17 +168,20 @@ class LoopReport:
 
 
 def _report(prog: Program, axes: Sequence[str], speeds_hz: Sequence[float], t_s: float,
-            channels: str, boundaries) -> tuple[StabilityReport, bool]:
+            channels: str, boundaries, peak_only: bool = False
+            ) -> tuple[StabilityReport, bool]:
     varies = depends_on_speed(prog, speeds_hz, t_s)
     speeds = sorted({float(s) for s in speeds_hz}) if varies else [_middle(speeds_hz)]
     rep = sensitivity_report(lambda sp: frozen_sensitivity(prog, sp, t_s, channels=channels),
-                             axes, speeds, channels, boundaries=boundaries)
+                             axes, speeds, channels, boundaries=boundaries,
+                             peak_only=peak_only)
     return rep, varies
 
 
 def loop_report(prog: Program, axes: Sequence[str], speeds_hz: Sequence[float], *,
                 plugins: bool, channels: str = "outputs",
-                boundaries: Sequence[float] = ISO_ZONE_BOUNDARIES) -> LoopReport:
+                boundaries: Sequence[float] = ISO_ZONE_BOUNDARIES,
+                peak_only: bool = False) -> LoopReport:
     """The stability report of a loop as implemented (see the module docstring).
 
     Parameters
@@ -195,20 +200,23 @@ def loop_report(prog: Program, axes: Sequence[str], speeds_hz: Sequence[float], 
         inputs: a non-square plant).
     boundaries : sequence of 3 float
         ISO 14839-3 zone boundaries on peak ``|S|`` [-].
+    peak_only : bool
+        The verdicts only (a sweep point's ``peak_s`` / ``zone`` columns, ``[checks]
+        max_zone``): :func:`amblab.analysis.stability.sensitivity_report`'s ``peak_only``.
 
     Returns
     -------
     LoopReport
     """
     speeds = [float(s) for s in speeds_hz]
-    off, var_off = _report(prog, axes, speeds, GATES_OFF_S, channels, boundaries)
+    off, var_off = _report(prog, axes, speeds, GATES_OFF_S, channels, boundaries, peak_only)
     on, var_on, note = None, var_off, None
     if plugins and has_angle_blocks(prog):
         note = ("angle-triggered plug-ins: the loop is periodic at a frozen speed (no single "
                 "S(z)); reported with the plug-ins off, their stability is the certificate's "
                 "monodromy over the event pattern")
     elif plugins:
-        on, var_on = _report(prog, axes, speeds, GATES_ON_S, channels, boundaries)
+        on, var_on = _report(prog, axes, speeds, GATES_ON_S, channels, boundaries, peak_only)
     rng = (min(speeds), max(speeds)) if speeds else (float("nan"), float("nan"))
     return LoopReport(off, on, bool(plugins), rng, {"off": var_off, "on": var_on}, note)
 

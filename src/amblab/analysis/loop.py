@@ -414,13 +414,19 @@ def loop_margins(L, f_hz: ArrayLike | None = None, *,
 
 
 def margins_with(lss: control.StateSpace, resp, f_hz=None,
-                 boundaries: Sequence[float] = ISO_ZONE_BOUNDARIES) -> LoopMargins:
+                 boundaries: Sequence[float] = ISO_ZONE_BOUNDARIES, *,
+                 peak_only: bool = False) -> LoopMargins:
     """:func:`loop_margins` of a SISO ``lss`` (taken as it is, not minimized) evaluated by
-    ``resp(f_hz) -> L`` (e.g. its :func:`response_evaluator`, shared with other uses)."""
-    return _loop_margins(_siso(lss, "L"), resp, f_hz, boundaries)
+    ``resp(f_hz) -> L`` (e.g. its :func:`response_evaluator`, shared with other uses).
+
+    ``peak_only``: only the peak ``|S|`` (its frequency), the ISO zone and the stability,
+    the same numbers as the whole computation (the same grid, evaluations and search); the
+    gain and phase margins and their frequencies are NaN (not searched: most of the cost)."""
+    return _loop_margins(_siso(lss, "L"), resp, f_hz, boundaries, peak_only)
 
 
-def _loop_margins(lss: control.StateSpace, resp, f_hz, boundaries) -> LoopMargins:
+def _loop_margins(lss: control.StateSpace, resp, f_hz, boundaries,
+                  peak_only: bool = False) -> LoopMargins:
     """:func:`loop_margins` of a SISO ``lss`` evaluated by ``resp(f_hz)``."""
     discrete = is_discrete(lss)
     f_max = 1.0 / (2.0 * float(lss.dt)) if discrete else None
@@ -448,6 +454,9 @@ def _loop_margins(lss: control.StateSpace, resp, f_hz, boundaries) -> LoopMargin
     l_all = np.concatenate([l_int, np.array([e[1] for e in ends], dtype=complex)])
     order = np.argsort(f_all)
     f_all, l_all = f_all[order], l_all[order]
+
+    if peak_only:
+        return _peak_margins(lf, f_all, l_all, cl_poles, discrete, boundaries)
 
     # phase margin: |L| = 1
     pm, pm_f = float("inf"), float("nan")
@@ -484,6 +493,31 @@ def _loop_margins(lss: control.StateSpace, resp, f_hz, boundaries) -> LoopMargin
     else:
         gm, gm_f = gm_lo, gm_lo_f
 
+    peak, peak_f, zone, stable = _peak_zone(lf, f_all, l_all, cl_poles, discrete, boundaries)
+    return LoopMargins(
+        gain_margin=float(gm), gain_margin_db=float(to_db(gm)), gm_freq_hz=float(gm_f),
+        phase_margin_deg=float(pm), pm_freq_hz=float(pm_f),
+        peak_sensitivity=peak, peak_sensitivity_freq_hz=peak_f, iso_zone=zone, stable=stable,
+        gm_lower=float(gm_lo), gm_lower_freq_hz=float(gm_lo_f),
+        gm_upper=float(gm_up), gm_upper_freq_hz=float(gm_up_f),
+    )
+
+
+def _peak_margins(lf, f_all, l_all, cl_poles, discrete, boundaries) -> LoopMargins:
+    """:class:`LoopMargins` with only the peak ``|S|``, zone and stability (margins NaN)."""
+    peak, peak_f, zone, stable = _peak_zone(lf, f_all, l_all, cl_poles, discrete, boundaries)
+    nan = float("nan")
+    return LoopMargins(
+        gain_margin=nan, gain_margin_db=nan, gm_freq_hz=nan, phase_margin_deg=nan,
+        pm_freq_hz=nan, peak_sensitivity=peak, peak_sensitivity_freq_hz=peak_f,
+        iso_zone=zone, stable=stable, gm_lower=nan, gm_lower_freq_hz=nan, gm_upper=nan,
+        gm_upper_freq_hz=nan)
+
+
+def _peak_zone(lf, f_all, l_all, cl_poles, discrete, boundaries
+               ) -> tuple[float, float, str, bool]:
+    """Peak ``|S|`` [-] (grid maximum refined by a bounded search), its frequency [Hz], the
+    ISO 14839-3 zone and the closed loop's stability (from its poles ``cl_poles``)."""
     # peak sensitivity
     with np.errstate(divide="ignore", invalid="ignore"):
         s_abs = np.abs(1.0 / (1.0 + l_all))
@@ -504,10 +538,4 @@ def _loop_margins(lss: control.StateSpace, resp, f_hz, boundaries) -> LoopMargin
     else:
         stable = bool(np.all(cl_poles.real < 0.0))
     zone = iso_zone(peak, boundaries) if stable else "D"
-    return LoopMargins(
-        gain_margin=float(gm), gain_margin_db=float(to_db(gm)), gm_freq_hz=float(gm_f),
-        phase_margin_deg=float(pm), pm_freq_hz=float(pm_f),
-        peak_sensitivity=peak, peak_sensitivity_freq_hz=peak_f, iso_zone=zone, stable=stable,
-        gm_lower=float(gm_lo), gm_lower_freq_hz=float(gm_lo_f),
-        gm_upper=float(gm_up), gm_upper_freq_hz=float(gm_up_f),
-    )
+    return peak, peak_f, zone, stable

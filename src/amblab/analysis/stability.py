@@ -18,6 +18,7 @@ the loop's zone is the worst of every axis at every speed.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
@@ -101,6 +102,10 @@ class StabilityReport:
         The whole MIMO closed loop's poles inside the unit circle, at each speed.
     boundaries : tuple of float
         ISO zone boundaries on peak |S| [-].
+    complete : bool
+        False for a report of the verdicts only (``peak_only``: per axis peak ``|S|``, its
+        zone and the stability; the margins, peak ``|T|`` and a coupled group's
+        ``sigma_max`` peak are NaN).
     """
 
     channels: str
@@ -111,6 +116,7 @@ class StabilityReport:
     sigma_s_freq_hz: list[float]
     stable: list[bool]
     boundaries: tuple[float, float, float] = field(default=ISO_ZONE_BOUNDARIES)
+    complete: bool = True
 
     @property
     def worst(self) -> AxisStability:
@@ -454,13 +460,18 @@ def _minimal_if_needed(sys: control.StateSpace
 
 
 def _axis_row(sens: control.StateSpace, names: Sequence[str], sp: float,
-              boundaries: Sequence[float]) -> list[AxisStability]:
-    """Every axis of ``S`` at one speed: margins of ``L_i = 1/S_ii - 1``, peak ``|T|``."""
+              boundaries: Sequence[float], peak_only: bool = False) -> list[AxisStability]:
+    """Every axis of ``S`` at one speed: margins of ``L_i = 1/S_ii - 1``, peak ``|T|``
+    (``peak_only``: peak ``|S|``, zone and stability only, the rest NaN)."""
     row = []
     for i, name in enumerate(names):
         li, cl_poles = _minimal_if_needed(loop_from_sensitivity(axis_sensitivity(sens, i)))
         ev = _evaluator(li)  # one evaluator for the margins and |T|
-        m = margins_with(li, ev, _large_loop_grid(li, cl_poles), boundaries)
+        m = margins_with(li, ev, _large_loop_grid(li, cl_poles), boundaries,
+                         peak_only=peak_only)
+        if peak_only:
+            row.append(AxisStability(name, float(sp), m, math.nan, math.nan, li.nstates))
+            continue
         f = _grid(float(li.dt), [m.peak_sensitivity_freq_hz, m.pm_freq_hz])
         hl = ev(f)
 
@@ -499,12 +510,14 @@ def _coupled_groups(sens: control.StateSpace) -> list[list[int]]:
     return list(out.values())
 
 
-def _mimo(sens: control.StateSpace, row: list[AxisStability]) -> tuple[float, float, bool]:
+def _mimo(sens: control.StateSpace, row: list[AxisStability], peak_only: bool = False
+          ) -> tuple[float, float, bool]:
     """Peak of ``sigma_max(S)`` [-], its frequency [Hz], and the stability of the loop (the
     poles of the minimal ``S``: the closed loop's modes that the injections excite and the
     broken signals see). ``S`` is block diagonal over groups of coupled channels: a group
     of one channel is its axis's ``|S_ii|`` and stability; a coupled group is evaluated on
-    its own states (minimal realization of that block)."""
+    its own states (minimal realization of that block). ``peak_only``: a coupled group's
+    stability only (its ``sigma_max`` peak NaN)."""
     pk, pf, stable = -1.0, float("nan"), True
     a = np.asarray(sens.A, float)
     b, c, d = (np.asarray(m, float) for m in (sens.B, sens.C, sens.D))
@@ -519,6 +532,10 @@ def _mimo(sens: control.StateSpace, row: list[AxisStability]) -> tuple[float, fl
                              d[np.ix_(grp, grp)], sens.dt)
             if not _inside(np.asarray(sub.A, float)):
                 sub = minimal_realization(sub)  # hidden modes are not the loop's poles
+            if peak_only:
+                stable = stable and _inside(np.asarray(sub.A, float))
+                pk, pf = math.nan, math.nan  # not computed (comparisons with NaN: stays)
+                continue
             f = _grid(float(sens.dt), [row[i].margins.peak_sensitivity_freq_hz for i in grp])
             ev = _evaluator(sub)
             sv = _sigma_max_s(sub, f, ev)
@@ -533,7 +550,8 @@ def _mimo(sens: control.StateSpace, row: list[AxisStability]) -> tuple[float, fl
 
 def sensitivity_report(sensitivity_at: Callable[[float], control.StateSpace],
                        axes: Sequence[str], speeds_hz: Sequence[float], channels: str, *,
-                       boundaries: Sequence[float] = ISO_ZONE_BOUNDARIES) -> StabilityReport:
+                       boundaries: Sequence[float] = ISO_ZONE_BOUNDARIES,
+                       peak_only: bool = False) -> StabilityReport:
     """The stability report of a loop given by its MIMO sensitivity at a few speeds.
 
     The one computation of every verdict: per axis ``L_i = 1/S_ii - 1``
@@ -554,6 +572,11 @@ def sensitivity_report(sensitivity_at: Callable[[float], control.StateSpace],
         ``"outputs"`` or ``"inputs"`` (where the loops are broken).
     boundaries : sequence of 3 float
         ISO zone boundaries on peak |S| [-].
+    peak_only : bool
+        The verdicts only (a sweep point's columns): per axis peak ``|S|`` with its
+        frequency, ISO zone and stability, and the whole loop's stability, the same numbers
+        as the whole report's; the margins, ``|T|`` and ``sigma_max`` of coupled channels are
+        not computed (NaN; ``StabilityReport.complete`` False).
 
     Returns
     -------
@@ -562,14 +585,15 @@ def sensitivity_report(sensitivity_at: Callable[[float], control.StateSpace],
     per_speed, sig_pk, sig_f, stable = [], [], [], []
     for sp in speeds_hz:
         sens = sensitivity_at(sp)
-        row = _axis_row(sens, axes, sp, boundaries)
+        row = _axis_row(sens, axes, sp, boundaries, peak_only)
         per_speed.append(row)
-        pk, pf, ok = _mimo(sens, row)
+        pk, pf, ok = _mimo(sens, row, peak_only)
         sig_pk.append(pk)
         sig_f.append(pf)
         stable.append(ok)
     return StabilityReport(channels, list(axes), [float(s) for s in speeds_hz], per_speed,
-                           sig_pk, sig_f, stable, tuple(float(b) for b in boundaries))
+                           sig_pk, sig_f, stable, tuple(float(b) for b in boundaries),
+                           complete=not peak_only)
 
 
 def stability_report(plant_at: Callable[[float], control.StateSpace],

@@ -60,10 +60,12 @@ def loop_channels(plant: Plant) -> tuple[str, list[str]]:
 
 
 def loop_report(program: Program, plant: Plant, speeds_hz: Sequence[float],
-                plugins: bool) -> LoopReport:
-    """The stability report of a built loop as implemented over the run's speed grid [Hz]."""
+                plugins: bool, peak_only: bool = False) -> LoopReport:
+    """The stability report of a built loop as implemented over the run's speed grid [Hz]
+    (``peak_only``: its verdicts only, :func:`amblab.analysis.implemented.loop_report`)."""
     side, axes = loop_channels(plant)
-    return implemented_report(program, axes, speeds_hz, plugins=plugins, channels=side)
+    return implemented_report(program, axes, speeds_hz, plugins=plugins, channels=side,
+                              peak_only=peak_only)
 
 
 def check_zone(report: LoopReport, max_zone: str | None, run_label: str) -> None:

@@ -348,20 +348,22 @@ def _add_controller(b: LoopBuilder, c1, c1_at, terms: dict, delay_samples: int,
         b.delay("u", u_out, delay_samples)
 
 
-def _stability_report(loop: Loop, stabilizer: Mapping, grid_hz: list[float]) -> LoopReport:
+def _stability_report(loop: Loop, stabilizer: Mapping, grid_hz: list[float],
+                      peak_only: bool = False) -> LoopReport:
     """The loop as implemented (delays, converters, plug-ins) on the run's speed grid,
-    before anything is simulated (cached)."""
+    before anything is simulated (cached; ``peak_only``: the verdicts only)."""
     plant = loop.plant
     with design_errors("stabilizer", stabilizer):  # e.g. gains that overflow the loop
         prog = loop.analysed().program  # one report per lowered loop (variants of noise)
         has_plugins = bool(loop.plugin_on_s)
+        extra = ("verdicts",) if peak_only else ()  # the whole report's key unchanged
         return DESIGN_CACHE.report(
-            lambda: loop_report(prog, plant, grid_hz, has_plugins),
+            lambda: loop_report(prog, plant, grid_hz, has_plugins, peak_only),
             dict(prog.arrays), float(prog.dt), grid_hz, has_plugins,
-            list(plant.outputs), list(plant.inputs))
+            list(plant.outputs), list(plant.inputs), *extra)
 
 
-def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = False,
+def build_loop(scn: Scenario, *, stability_report: bool | str = True, stream: bool = False,
                plant_grid_hz: list[float] | None = None, modes: bool | None = None) -> Loop:
     """Build the loop of a scenario (plant, stabilizer, plug-ins, disturbances).
 
@@ -370,13 +372,15 @@ def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = F
     The stability report is of the loop as implemented, computed on the built program before
     anything is simulated (:func:`amblab.runner.loop_checks.loop_report`);
     ``stability_report=False`` leaves it out (``Loop.stability`` None) unless ``[checks]
-    max_zone`` needs it. ``stream=True`` makes no
-    whole-run input arrays (``Loop.exo``, ``speed_hz``, ... are None; ``Loop.inputs`` makes
-    them by chunk: a long run, :mod:`amblab.scenario.recording`). ``plant_grid_hz``: the
-    speeds [Hz] a speed-dependent plant is tabulated at (default: the run's 9-speed grid;
-    the unbalance response over a wider speed range, :mod:`amblab.analysis.unbalance`).
-    ``modes``: the closed-loop modes over speed (``Loop.modes``, a run whose speed changes;
-    default: as ``stability_report``); a sweep's points leave them out (no column reads them).
+    max_zone`` needs it; ``"verdicts"`` computes only its verdicts (per axis peak ``|S|``,
+    zone, stability: a sweep point's columns and ``max_zone``, the margins NaN).
+    ``stream=True`` makes no whole-run input arrays (``Loop.exo``, ``speed_hz``, ... are
+    None; ``Loop.inputs`` makes them by chunk: a long run,
+    :mod:`amblab.scenario.recording`). ``plant_grid_hz``: the speeds [Hz] a speed-dependent
+    plant is tabulated at (default: the run's 9-speed grid; the unbalance response over a
+    wider speed range, :mod:`amblab.analysis.unbalance`). ``modes``: the closed-loop modes
+    over speed (``Loop.modes``, a run whose speed changes; default: as
+    ``stability_report``); a sweep's points leave them out (no column reads them).
     """
     d = _design_stabilizer(scn.plant, scn.design_plant, scn.stabilizer, scn.dt_s)
     plant = d.plant
@@ -412,7 +416,8 @@ def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = F
         used["events"] = [{k: v for k, v in vars(e).items() if v is not None}
                           for e in scn.events]
     if stability_report or scn.max_zone is not None:
-        loop.stability = _stability_report(loop, scn.stabilizer, ticks.grid())
+        loop.stability = _stability_report(loop, scn.stabilizer, ticks.grid(),
+                                           stability_report == "verdicts")
         check_zone(loop.stability, scn.max_zone, scn.label)
     if stability_report if modes is None else modes:  # Campbell / damping maps of the loop
         loop.modes = loop_modes(loop, ticks.grid(), scn.orders)

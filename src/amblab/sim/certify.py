@@ -32,7 +32,7 @@ from ..linear.block_eig import block_eigvals, spectral_radius
 from .blocks import BLOCKS
 from .built import Program
 from .modes import CIRCLE_TOL, CLUSTER_TOL, Mode, hidden_modes, limiting_mode
-from .simulate import SimState, run_ticks
+from .simulate import SimState, run_ticks, tick_runner
 
 __all__ = ["one_step_matrix", "monodromy_matrix", "event_period_ticks", "Certificate",
            "certify", "counter_states", "linearized", "linear_notes", "SpeedRadii", "conclude"]
@@ -224,11 +224,12 @@ def one_step_matrix(prog: Program, speed_hz: float, t_s: float) -> np.ndarray:
         if prog.exogenous else np.zeros(0, np.int64)
     exo = np.zeros((1, len(exo_idx)))
     scratch = np.zeros(prog.scratch_size + 8)
+    run = tick_runner(prog, 1)  # the engine chosen once for the n ticks
+    no_rec, rec = np.zeros(0, np.int64), np.zeros((1, 0))
     for j in range(n):
         sim = SimState(np.zeros(n), np.zeros(prog.n_signals))
         sim.state[j] = 1.0
-        run_ticks(prog, 0, 1, float(t_s), sim, exo, exo_idx, one, zero, one, zero,
-                  np.zeros(0, np.int64), np.zeros((1, 0)), scratch, 0)
+        run(0, 1, float(t_s), sim, exo, exo_idx, one, zero, one, zero, no_rec, rec, scratch, 0)
         m[:, j] = sim.state
     return m
 

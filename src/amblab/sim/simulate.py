@@ -14,7 +14,7 @@ from .blocks import BLOCKS
 from .built import Program
 
 __all__ = ["simulate", "simulate_chunks", "Chunk", "RunEnd", "SimState", "initial_state",
-           "run_ticks", "stop_error", "engine_for", "SPECIALIZE_ABOVE", "C_ABOVE",
+           "run_ticks", "tick_runner", "stop_error", "engine_for", "SPECIALIZE_ABOVE", "C_ABOVE",
            "C_COLD_COMPILES", "ENGINES"]
 
 CHECK_EVERY = 1000  # ticks between checks of the state for NaN/inf
@@ -177,6 +177,45 @@ def run_ticks(prog: Program, k0: int, k1: int, t_base: float, sim: SimState, exo
                a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"], a["p_ptr"], a["par"],
                a["q_ptr"], a["ipar"], a["s_ptr"], exo, exo_idx, speed, theta, speed_meas,
                theta_meas, rec_idx, rec, scratch, shared, info, check_every, row0)
+
+
+def tick_runner(prog: Program, n_ticks: int, engine: str = "auto") -> Callable[..., int]:
+    """:func:`run_ticks` with the engine chosen once, for many calls of ``n_ticks`` ticks each
+    (a one-step matrix or tick map: one call per state; choosing per call, as
+    :func:`run_ticks` does, was most of such a call's cost).
+
+    Returns
+    -------
+    callable
+        ``run(k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas,
+        rec_idx, rec, scratch, check_every, info=None, row0=0) -> status``, as
+        :func:`run_ticks` on the engine :func:`engine_for` chose for ``n_ticks`` (the C
+        engine's library, else numba's kernel of the program's kinds: bit-identical).
+    """
+    a = prog.arrays
+    if engine_for(prog, n_ticks, engine) == "c":
+        c_run = _c_run(prog, engine)
+        if c_run is not None:
+            def run_c(k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas,
+                      rec_idx, rec, scratch, check_every, info=None, row0=0) -> int:
+                info = np.zeros(K.INFO_SIZE, np.int64) if info is None else info
+                return c_run(k0, k1, prog.dt, t_base, sim.sig, sim.state, exo, exo_idx, speed,
+                             theta, speed_meas, theta_meas, rec_idx, rec, info, check_every,
+                             row0)
+            return run_c
+    kern = K.kernel_of(prog)
+    shared = np.zeros(K.SHARED_SIZE)
+
+    def run_numba(k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas,
+                  rec_idx, rec, scratch, check_every, info=None, row0=0) -> int:
+        info = np.zeros(K.INFO_SIZE, np.int64) if info is None else info
+        shared[:] = 0.0
+        return kern(k0, k1, prog.dt, t_base, sim.sig, sim.state, a["ops"], a["feed"],
+                    a["order"], a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"], a["p_ptr"],
+                    a["par"], a["q_ptr"], a["ipar"], a["s_ptr"], exo, exo_idx, speed, theta,
+                    speed_meas, theta_meas, rec_idx, rec, scratch, shared, info, check_every,
+                    row0)
+    return run_numba
 
 
 def stop_error(prog: Program, status: int, info: np.ndarray, t_base: float = 0.0,

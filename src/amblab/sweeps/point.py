@@ -175,7 +175,9 @@ def run_point(base: SweepBase, index: int, values: Mapping[str, Any], *,
     results = None
     try:
         try:
-            loop = build_loop(scn, modes=False)  # the stability report of the loop as run
+            # the stability report of the loop as run: its verdicts only (the columns), the
+            # whole report for a run whose Results are kept (meta["stability"])
+            loop = build_loop(scn, modes=False, stability_report=True if keep else "verdicts")
         finally:
             times["t_build_s"] = time.perf_counter() - t0
         t1 = time.perf_counter()
