@@ -10,8 +10,8 @@ exactly (``==``, NaN equal to NaN, strings equal). Cases:
   ``--runs`` draws;
 * ``benchmark-wide``: the same scenario with the actuator gains drawn over [0.05, 3]: runs
   refused by the certification or by the design checks (their ``failure`` text compared too);
-* ``benchmark-zone``: the benchmark's draws with ``[checks] max_zone = "A"`` (refused by the
-  stability report's zone, not the certificate);
+* ``benchmark-zone``: ``benchmark-wide`` with ``[checks] max_zone = "B"`` (runs refused by
+  the stability report's zone, C or D, besides those the certificate refuses);
 * ``kang-tsao-robustness``: its first ``--runs`` draws;
 * ``xu-2017-amplifier-grid``: the corners of its 5 x 5 grid (4 runs of 2 s).
 
@@ -49,8 +49,8 @@ def case_text(name: str, runs: int) -> str:
     if name == "benchmark-wide":
         return bench.scenario_text(runs).replace("uniform = [0.9, 1.1]", "uniform = [0.05, 3.0]")
     if name == "benchmark-zone":
-        return bench.scenario_text(runs).replace("[sweep]", '[checks]\nmax_zone = "A"\n\n[sweep]',
-                                                 1)
+        return case_text("benchmark-wide", runs).replace(
+            "[sweep]", '[checks]\nmax_zone = "B"\n\n[sweep]', 1)
     return example_text(name)
 
 
