@@ -84,8 +84,10 @@ class LoopReport:
 
     Attributes
     ----------
-    without_plugins : StabilityReport
-        Every plug-in gated off (the stabilizer, delays, converters, measurement path).
+    without_plugins : StabilityReport or None
+        Every plug-in gated off (the stabilizer, delays, converters, measurement path); None
+        in a report of the verdicts only (``peak_only``) of a loop whose verdicts are those
+        with its plug-ins on.
     with_plugins : StabilityReport or None
         Every plug-in on; None when the loop has none, or angle-triggered ones (``note``).
     has_plugins : bool
@@ -94,12 +96,12 @@ class LoopReport:
         The run's slowest and fastest speed [Hz] the report covers.
     speed_dependent : dict
         ``{"off": bool, "on": bool}``: the loop changes with speed (evaluated on the whole
-        grid), or not (once, at the middle speed).
+        grid), or not (once, at the middle speed); None for a report not computed.
     note : str or None
         What is reported when not every plug-in could be (angle-triggered blocks).
     """
 
-    without_plugins: StabilityReport
+    without_plugins: StabilityReport | None
     with_plugins: StabilityReport | None
     has_plugins: bool
     speed_range_hz: tuple[float, float]
@@ -160,7 +162,7 @@ class LoopReport:
             out["complete"] = False
         if self.note:
             out["note"] = self.note
-        if self.with_plugins is not None:
+        if self.with_plugins is not None and self.without_plugins is not None:
             off = self.without_plugins.as_dict()
             out["without_plugins"] = {k: off[k] for k in ("zone", "axes", "worst", "mimo",
                                                           "speeds_hz")}
@@ -202,16 +204,22 @@ def loop_report(prog: Program, axes: Sequence[str], speeds_hz: Sequence[float], 
         ISO 14839-3 zone boundaries on peak ``|S|`` [-].
     peak_only : bool
         The verdicts only (a sweep point's ``peak_s`` / ``zone`` columns, ``[checks]
-        max_zone``): :func:`amblab.analysis.stability.sensitivity_report`'s ``peak_only``.
+        max_zone``): :func:`amblab.analysis.stability.sensitivity_report`'s ``peak_only``,
+        and of a loop with plug-ins (not angle-triggered) only the loop with them on, whose
+        report the verdicts are taken from (``without_plugins`` None).
 
     Returns
     -------
     LoopReport
     """
     speeds = [float(s) for s in speeds_hz]
-    off, var_off = _report(prog, axes, speeds, GATES_OFF_S, channels, boundaries, peak_only)
+    angle = plugins and has_angle_blocks(prog)
+    off, var_off = None, None
+    if not (peak_only and plugins and not angle):  # verdicts only: those of the plug-ins on
+        off, var_off = _report(prog, axes, speeds, GATES_OFF_S, channels, boundaries,
+                               peak_only)
     on, var_on, note = None, var_off, None
-    if plugins and has_angle_blocks(prog):
+    if angle:
         note = ("angle-triggered plug-ins: the loop is periodic at a frozen speed (no single "
                 "S(z)); reported with the plug-ins off, their stability is the certificate's "
                 "monodromy over the event pattern")
