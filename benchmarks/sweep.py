@@ -148,6 +148,35 @@ def _timed_loop_report(*args, **kwargs):
 pipeline.loop_report = _timed_loop_report  # the stability report inside build_loop
 
 
+class Timeline:
+    """``progress`` of :func:`amblab.sweep`: when each run's row came back (wall, and this
+    process's CPU: the pool's parent, or Dask's scheduler and client, which run here)."""
+
+    def __init__(self) -> None:
+        self.t0, self.c0 = time.perf_counter(), time.process_time()
+        self.marks: list[tuple[int, float, float]] = []
+
+    def __call__(self, done: int, total: int) -> None:
+        self.marks.append((done, time.perf_counter() - self.t0, time.process_time() - self.c0))
+
+    def split(self, prefix: str) -> dict:
+        """``*_checks_s`` (until the runs start: every run validated, probes designed),
+        ``*_first_row_s`` (from then to the first row: workers started, imports, kernel
+        load, the first run or batch), ``*_rest_s`` (first row to the last), ``*_rest_per_run_s``
+        and ``*_parent_cpu_s`` (this process's CPU over the whole sweep)."""
+        if not self.marks:
+            return {}
+        start = next((t for d, t, _ in self.marks if d == 0), 0.0)
+        first_d, first_t = next(((d, t) for d, t, _ in self.marks if d > 0),
+                                (0, start))
+        last_d, last_t, last_c = self.marks[-1]
+        rest = max(1, last_d - first_d)
+        return {f"{prefix}_checks_s": start, f"{prefix}_first_row_s": first_t - start,
+                f"{prefix}_rest_s": last_t - first_t,
+                f"{prefix}_rest_per_run_s": (last_t - first_t) / rest,
+                f"{prefix}_parent_cpu_s": last_c}
+
+
 def one_by_one(text: str, runs: list[dict], count: int) -> dict:
     """``amblab.run``-equivalent runs one after another, cold design cache, phases timed."""
     raw = {k: v for k, v in load_scenario(text).raw.items() if k != "sweep"}
@@ -231,23 +260,30 @@ def main() -> None:
                                                 / out["baseline"]["one_by_one_per_run_s"])
     DESIGN_CACHE.clear()
     t0 = time.perf_counter()
+    line = Timeline()
     with ChildrenCPU() as cpu:
-        pool = amblab.sweep(scn, jobs=args.jobs, plots=False)
+        pool = amblab.sweep(scn, jobs=args.jobs, plots=False, progress=line)
     out["pool_wall_s"] = time.perf_counter() - t0
     out["pool_cpu_s"] = cpu.total
+    out.update(line.split("pool"))
     out["pool_split_s"] = pool.summary["mean_time_s"]
     out["pool_fraction_certified"] = pool.summary["fraction_certified"]
     if not args.no_dask:
         DESIGN_CACHE.clear()
         t0 = time.perf_counter()
+        line = Timeline()
         with ChildrenCPU() as cpu:
-            dsk = amblab.sweep(scn, jobs=args.jobs, dask=True, plots=False)
+            dsk = amblab.sweep(scn, jobs=args.jobs, dask=True, plots=False, progress=line)
         out["dask_wall_s"] = time.perf_counter() - t0
         out["dask_cpu_s"] = cpu.total
+        out.update(line.split("dask"))
         out["dask_split_s"] = dsk.summary["mean_time_s"]
         out["dask_to_pool_wall"] = out["dask_wall_s"] / out["pool_wall_s"]
         if cpu.total and out["pool_cpu_s"]:
             out["dask_to_pool_cpu"] = cpu.total / out["pool_cpu_s"]
+            out["dask_to_pool_cpu_with_parent"] = (
+                (cpu.total + out["dask_parent_cpu_s"])
+                / (out["pool_cpu_s"] + out["pool_parent_cpu_s"]))
     for name in ("pool", "dask"):
         if out.get(f"{name}_cpu_s"):
             out[f"{name}_cpu_2core_s"] = out[f"{name}_cpu_s"] / args.jobs
@@ -277,7 +313,11 @@ def main() -> None:
               f"{1e3 * sp['t_simulate_s']:.0f}, analyse {1e3 * sp['t_analyse_s']:.0f} ms)")
         if out.get(f"{name}_cpu_s"):
             print(f"      CPU of its processes {out[f'{name}_cpu_s']:.1f} s: on {args.jobs} free "
-                  f"cores {out[f'{name}_cpu_2core_s']:.1f} s")
+                  f"cores {out[f'{name}_cpu_2core_s']:.1f} s; this process "
+                  f"{out[f'{name}_parent_cpu_s']:.1f} s")
+        print(f"      checks {out[f'{name}_checks_s']:.1f} s, start to first row "
+              f"{out[f'{name}_first_row_s']:.1f} s, the rest {out[f'{name}_rest_s']:.1f} s "
+              f"({1e3 * out[f'{name}_rest_per_run_s']:.0f} ms per run)")
     if "baseline" in out and "one_by_one_per_run_s" in out["baseline"]:
         b = out["baseline"]
         bs = b["one_by_one_split_s"]

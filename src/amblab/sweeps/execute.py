@@ -11,7 +11,8 @@
 * Dask: ``scheduler = "tcp://HOST:PORT"`` (a running ``distributed`` cluster whose workers
   have amblab installed and see the scenario's relative files), or ``dask = True`` for a
   :class:`distributed.LocalCluster` of ``jobs`` single-threaded worker processes started here
-  and closed at the end (its workers with one BLAS thread, as the pool's). The base
+  and closed at the end (forked, as the pool's, from a fork server that imported Dask and
+  amblab once; one BLAS thread; no statistical profiler). The base
   scenario is scattered once to every worker; the runs go in tasks of up to
   :data:`DASK_BATCH` runs (about 16 tasks per worker), each task's rows coming back
   together.
@@ -73,9 +74,39 @@ def _one_blas_thread():
     return _worker_env(dict.fromkeys(_THREAD_VARS, "1"))
 
 
-#: a local Dask cluster's workers: no statistical profiler (dask config
-#: ``distributed.worker.profile.enabled``)
-_LOCAL_WORKER_ENV = {"DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False"}
+#: a local Dask cluster's workers: no statistical profiler (a stack sample every 10 ms in
+#: every worker: CPU taken from the runs), started by a fork server (below). Set as Dask
+#: configuration around the cluster's start: each nanny sends its configuration to its
+#: worker, which takes it over its own environment (an environment variable was not seen)
+_LOCAL_CONFIG = {"distributed.worker.profile.enabled": False,
+                 "distributed.worker.multiprocessing-method": "forkserver"}
+#: what the fork server imports once before it forks each worker (Dask's and amblab's
+#: modules: a spawned worker imported them itself, each one)
+_FORKSERVER_PRELOAD = ["distributed", "amblab.sweeps.point", "amblab.runner"]
+
+
+def _local_cluster(jobs: int, scratch: str):
+    """A :class:`distributed.LocalCluster` of ``jobs`` single-threaded worker processes
+    forked from a fork server that imported Dask and amblab once (as the pool's workers;
+    where the platform has no fork server, spawned), without the profiler, one BLAS thread."""
+    import dask
+    from distributed import LocalCluster
+
+    config = dict(_LOCAL_CONFIG)
+    if "forkserver" not in multiprocessing.get_all_start_methods():  # pragma: no cover
+        config.pop("distributed.worker.multiprocessing-method")
+    with _one_blas_thread(), dask.config.set(config):
+        if "distributed.worker.multiprocessing-method" in config:
+            import distributed.utils as du
+
+            # a fork server already running (a pool sweep before) keeps what it imported;
+            # Dask's own list (its packages, pandas among them, each imported here first to
+            # see if it is installed) is not set: the flag it checks says a list is set
+            multiprocessing.get_context("forkserver").set_forkserver_preload(
+                _FORKSERVER_PRELOAD)
+            du._forkserver_preload_set = True
+        return LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                            dashboard_address=None, local_directory=scratch)
 
 
 def check_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> None:
@@ -177,7 +208,7 @@ def _pool(base: SweepBase, tasks: Sequence[Task], keep: bool, jobs: int) -> Iter
 def _dask(base: SweepBase, tasks: Sequence[Task], keep: bool, jobs: int,
           scheduler: str | None) -> Iterator:
     try:
-        from distributed import Client, LocalCluster, as_completed
+        from distributed import Client, as_completed
     except ImportError:
         raise ConfigError("sweep.dask", True, 'the "distributed" package: '
                           'pip install "amblab[dask]"') from None
@@ -186,11 +217,7 @@ def _dask(base: SweepBase, tasks: Sequence[Task], keep: bool, jobs: int,
     if scheduler is None:  # the workers' spill space in a directory removed at the end
         scratch = tempfile.mkdtemp(prefix="amblab-dask-")
         try:
-            # the worker processes inherit one BLAS thread (as the pool's) and run without
-            # Dask's statistical profiler (a stack sample every 10 ms, CPU taken from the runs)
-            with _one_blas_thread(), _worker_env(_LOCAL_WORKER_ENV):
-                cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, local_directory=scratch)
+            cluster = _local_cluster(jobs, scratch)
             client = Client(cluster)
         except BaseException:
             if cluster is not None:
