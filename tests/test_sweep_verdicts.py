@@ -128,3 +128,17 @@ def test_a_local_dask_cluster_has_no_profiler_and_workers_forked_with_amblab(tmp
     finally:
         cluster.close()
     assert list(got.values()) == [(False, True)]
+
+
+def test_the_zeros_of_the_margins_grid_are_python_controls():
+    """The grid's transmission zeros without python-control's per-call slycot import: the
+    same numbers (==) as ``control.zeros`` on random discrete SISO models."""
+    import control
+
+    from amblab.analysis.loop import _zeros
+
+    rng = np.random.default_rng(24)
+    for n in (1, 5, 21):
+        sys = control.ss(rng.normal(size=(n, n)), rng.normal(size=(n, 1)),
+                         rng.normal(size=(1, n)), rng.normal(size=(1, 1)), 1e-4)
+        assert np.array_equal(_zeros(sys), control.zeros(sys))

@@ -317,6 +317,30 @@ def _closed_loop_poles(lss: control.StateSpace) -> np.ndarray | None:
     return np.linalg.eigvals(a) if a.size else np.zeros(0, dtype=complex)
 
 
+_SLYCOT: list[bool] = []
+
+
+def _zeros(lss: control.StateSpace) -> np.ndarray:
+    """``control.zeros(lss)``: without slycot, its own fallback here (the same QZ of
+    ``[[A, B], [C, D]]`` against ``[[I, 0], [0, 0]]``, the same numbers) without its
+    ``import slycot`` attempt on every call (a failed import searches the path each time:
+    about 1.4 ms, a tenth of a sweep point's peak |S|)."""
+    if not _SLYCOT:
+        import importlib.util
+
+        _SLYCOT.append(importlib.util.find_spec("slycot") is not None)
+    if _SLYCOT[0] or not lss.nstates:
+        return control.zeros(lss)
+    a, b, c, d = lss.A, lss.B, lss.C, lss.D
+    if c.shape[0] != d.shape[1]:
+        raise NotImplementedError("zeros of a non-square system")
+    big = np.concatenate((np.concatenate((a, b), axis=1), np.concatenate((c, d), axis=1)),
+                         axis=0)
+    m = np.pad(np.eye(a.shape[0]), ((0, c.shape[0]), (0, b.shape[1])), "constant")
+    return np.array([x for x in sla.eigvals(big, m, overwrite_a=True) if not np.isinf(x)],
+                    dtype=complex)
+
+
 def _grid(lss: control.StateSpace, f_max: float | None, cl_poles: np.ndarray | None
           ) -> np.ndarray:
     """Default grid: log-spaced, plus clusters at the frequencies of open-/closed-loop poles
@@ -326,7 +350,7 @@ def _grid(lss: control.StateSpace, f_max: float | None, cl_poles: np.ndarray | N
     if cl_poles is not None:
         roots.append(cl_poles)
     try:
-        roots.append(np.asarray(control.zeros(lss), dtype=complex))
+        roots.append(np.asarray(_zeros(lss), dtype=complex))
     except Exception:  # zeros only refine the grid; never fail because of them
         pass
     r = np.concatenate(roots).astype(complex)

@@ -107,8 +107,8 @@ def _check_runs(base: SweepBase, spec: SweepSpec, runs: list[dict]) -> None:
     first = runs[0]
     for path, v in _probe_values(spec, runs):
         values = {**first, path: v}
-        try:
-            build_loop(scenario_for(base, values))
+        try:  # built as a point is (its report's verdicts, no modes: what a run reads)
+            build_loop(scenario_for(base, values), stability_report="verdicts", modes=False)
         except UnstableDesignError:
             continue
         except ConfigError as exc:
@@ -306,8 +306,8 @@ def _warm_kernel(base: SweepBase, values: dict) -> None:
     from ..runner import build_loop
     from ..sim import simulate
 
-    try:
-        loop = build_loop(scenario_for(base, values))
+    try:  # the program only (no stability report unless max_zone asks, no modes)
+        loop = build_loop(scenario_for(base, values), stability_report=False, modes=False)
     except UnstableDesignError:
         return
     simulate(loop.program, 2, exo={k: v[:2] for k, v in loop.exo.items()},
