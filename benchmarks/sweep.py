@@ -19,8 +19,12 @@ below its simulation, Dask within 1.3x of the pool. On a machine shared with oth
 wall times are the load's: ``--cpu-time`` times the one-by-one phases by the process's CPU
 time, and the pool and Dask runs are also reported by the CPU time of every process they
 started (psutil, sampled every 0.2 s), with ``cpu_2core_s`` = that CPU / 2 (what the sweep
-takes on two free cores). ``--baseline-src DIR`` (main exported with ``git archive``) runs
-the one-by-one part in that tree too, in this run (``baseline``: its JSON). Run:
+takes on two free cores), with this process's own CPU (``*_parent_cpu_s``: the pool's
+parent; Dask's scheduler and client run here) and when the rows came back
+(``*_checks_s`` until the runs start, ``*_first_row_s`` to the first row: workers started,
+imports, kernel load, the first run or batch; ``*_rest_s`` the rest). ``--baseline-src
+DIR`` (main exported with ``git archive``) runs the one-by-one part in that tree too, in
+this run (``baseline``: its JSON). Run:
 ``python benchmarks/sweep.py [--runs 1000] [--baseline 20] [--jobs 2] [--cpu-time]
 [--baseline-src DIR] [--no-dask] [--json]``.
 """
