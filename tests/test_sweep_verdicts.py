@@ -109,27 +109,6 @@ def test_one_step_matrix_and_tick_maps_equal_one_engine_call_per_state():
     assert nn.shape == (n, 4) and h.shape == (4, n) and np.any(nn) and np.any(h)
 
 
-def test_a_local_dask_cluster_has_no_profiler_and_workers_forked_with_amblab(tmp_path):
-    """``dask = true``'s cluster: its workers' configuration has the statistical profiler
-    off (the setting the nanny sends, not the worker's environment), and they come from a
-    fork server that imported amblab (present before any task ran)."""
-    import sys
-
-    import dask
-    from distributed import Client
-
-    from amblab.sweeps.execute import _local_cluster
-
-    cluster = _local_cluster(1, str(tmp_path))
-    try:
-        with Client(cluster) as client:
-            got = client.run(lambda: (dask.config.get("distributed.worker.profile.enabled"),
-                                      "amblab.runner" in sys.modules))
-    finally:
-        cluster.close()
-    assert list(got.values()) == [(False, True)]
-
-
 def test_the_zeros_of_the_margins_grid_are_python_controls():
     """The grid's transmission zeros without python-control's per-call slycot import: the
     same numbers (==) as ``control.zeros`` on random discrete SISO models."""

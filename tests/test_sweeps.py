@@ -26,6 +26,10 @@ from amblab.stabilizers.from_table import STABILIZERS
 from amblab.sweeps import set_path, sweep_from_dict
 from amblab.sweeps.point import TIME_COLUMNS
 
+#: one xdist worker for the module (``--dist loadgroup``): the ``grid`` fixture made once,
+#: and the local Dask cluster's workers forked from the fork server the pool started
+pytestmark = pytest.mark.xdist_group("run-sweeps")
+
 GRID = """
 [sweep]
 mode = "grid"
@@ -276,6 +280,27 @@ def test_dask_cluster_and_process_pool_give_the_table_of_the_serial_sweep(grid, 
     assert dask.summary["executor"].startswith("dask")
     _assert_same_table(pool.rows, grid[0].rows)
     _assert_same_table(dask.rows, pool.rows)
+
+
+def test_a_local_dask_cluster_has_no_profiler_and_workers_forked_with_amblab(tmp_path):
+    """``dask = true``'s cluster: its workers' configuration has the statistical profiler
+    off (the setting the nanny sends, not the worker's environment), and they come from a
+    fork server that imported amblab (present before any task ran)."""
+    import sys
+
+    import dask
+    from distributed import Client
+
+    from amblab.sweeps.execute import _local_cluster
+
+    cluster = _local_cluster(1, str(tmp_path))
+    try:
+        with Client(cluster) as client:
+            got = client.run(lambda: (dask.config.get("distributed.worker.profile.enabled"),
+                                      "amblab.runner" in sys.modules))
+    finally:
+        cluster.close()
+    assert list(got.values()) == [(False, True)]
 
 
 def test_cli_sweep_writes_the_table_and_refuses_a_bad_sweep(tmp_path, capsys):
