@@ -284,7 +284,8 @@ def test_dask_cluster_and_process_pool_give_the_table_of_the_serial_sweep(grid, 
 
 def test_a_local_dask_cluster_has_no_profiler_and_workers_forked_with_amblab(tmp_path):
     """``dask = true``'s cluster: its workers' configuration has the statistical profiler
-    off (the setting the nanny sends, not the worker's environment), and they come from a
+    off and the event-loop watchdog at 1 s (the settings the nanny sends, not the worker's
+    environment), and they come from a
     fork server that imported amblab (present before any task ran)."""
     import sys
 
@@ -297,10 +298,11 @@ def test_a_local_dask_cluster_has_no_profiler_and_workers_forked_with_amblab(tmp
     try:
         with Client(cluster) as client:
             got = client.run(lambda: (dask.config.get("distributed.worker.profile.enabled"),
+                                      dask.config.get("distributed.admin.tick.interval"),
                                       "amblab.runner" in sys.modules))
     finally:
         cluster.close()
-    assert list(got.values()) == [(False, True)]
+    assert list(got.values()) == [(False, "1s", True)]
 
 
 def test_cli_sweep_writes_the_table_and_refuses_a_bad_sweep(tmp_path, capsys):

@@ -79,7 +79,16 @@ def _one_blas_thread():
 #: configuration around the cluster's start: each nanny sends its configuration to its
 #: worker, which takes it over its own environment (an environment variable was not seen)
 _LOCAL_CONFIG = {"distributed.worker.profile.enabled": False,
-                 "distributed.worker.multiprocessing-method": "forkserver"}
+                 "distributed.worker.multiprocessing-method": "forkserver",
+                 # the periodic work of every process (scheduler, nannies and client here,
+                 # each worker): an event-loop watchdog every 20 ms, system and memory
+                 # monitors every 0.5 / 0.1 s. Idle, a 2-worker cluster took 4.4 % of a core
+                 # here and 2.5 % per worker (CPU that grows with the wall time, not the
+                 # runs); with these 0.8 % and 0.3 % (notes/i24-mc.md)
+                 "distributed.admin.tick.interval": "1s",
+                 "distributed.admin.system-monitor.interval": "5s",
+                 "distributed.worker.memory.monitor-interval": "1s",
+                 "distributed.deploy.cluster-repr-interval": "5s"}
 #: what the fork server imports once before it forks each worker (Dask's and amblab's
 #: modules: a spawned worker imported them itself, each one)
 _FORKSERVER_PRELOAD = ["distributed", "amblab.sweeps.point", "amblab.runner"]
@@ -88,7 +97,8 @@ _FORKSERVER_PRELOAD = ["distributed", "amblab.sweeps.point", "amblab.runner"]
 def _local_cluster(jobs: int, scratch: str):
     """A :class:`distributed.LocalCluster` of ``jobs`` single-threaded worker processes
     forked from a fork server that imported Dask and amblab once (as the pool's workers;
-    where the platform has no fork server, spawned), without the profiler, one BLAS thread."""
+    where the platform has no fork server, spawned), without the profiler, with slower
+    watchdogs and monitors (:data:`_LOCAL_CONFIG`), one BLAS thread."""
     import dask
     from distributed import LocalCluster
 
