@@ -193,3 +193,74 @@ def test_engine_choice(monkeypatch):
         simulate(prog, 10, exo={"u": exo["u"][:10]}, engine="fortran")
     assert engine_for(prog, 10 ** 9) == "c"                       # long: C
     assert engine_for(prog, 10 ** 9, kernel="specialized") == "numba"  # a numba kernel named
+
+
+_COLD_RULE = """
+import control
+from amblab.sim import LoopBuilder, c_engine
+from amblab.sim.simulate import C_COLD_COMPILES, engine_for
+
+def loop(k, kind):
+    b = LoopBuilder(1e-3)
+    b.signal("r", 1)
+    b.plant("P", control.tf([1.0], [1.0, 1.0]), u="u", y="y")
+    b.sum("e", [("r", 1.0), ("y", -1.0)])
+    if kind == "lti":
+        b.lti("C", control.ss([[0.5]], [[1.0]], [[0.2]], [[k]], 1e-3), u="e", y="u")
+    else:
+        b.gain("C", [[k]], u="e", y="u")
+    return b.build()
+
+seen = []
+for i in range(C_COLD_COMPILES):         # new programs of one structure: C, each compiled
+    prog = loop(1.0 + i, "lti")
+    seen.append(engine_for(prog, 100))
+    assert c_engine.c_engine(prog).compiled
+print(" ".join(seen))
+print(c_engine.compiles_done(), engine_for(loop(99.0, "lti"), 100),
+      engine_for(loop(2.0, "gain"), 100))
+"""
+
+
+def test_the_c_engine_is_taken_for_the_first_programs_of_each_kinds(tmp_path):
+    """``engine="auto"`` with numba's kernels not compiled (a fresh kernel folder, a new
+    process): C for the first ``C_COLD_COMPILES`` new programs of one set of block kinds,
+    then numba (one kernel for all the programs of those kinds); a program of other kinds
+    is still C: the count is per kinds, not per process."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from amblab.sim.simulate import C_COLD_COMPILES
+
+    env = dict(os.environ, AMBLAB_CACHE_DIR=str(tmp_path / "cache"),
+               PYTHONPATH=str(Path(__file__).resolve().parents[1] / "src"))
+    for var in ("AMBLAB_ENGINE", "AMBLAB_KERNEL"):
+        env.pop(var, None)
+    res = subprocess.run([sys.executable, "-c", _COLD_RULE], env=env, capture_output=True,
+                         text=True, check=True, timeout=600)
+    first, last = res.stdout.strip().splitlines()[-2:]
+    assert first.split() == ["c"] * C_COLD_COMPILES
+    assert last.split() == [str(C_COLD_COMPILES), "numba", "c"]
+
+
+def test_read_only_inputs_run_the_kernel_compiled_for_writable_ones():
+    """numba types a read-only array apart (another compilation of the kernel): the engine
+    hands the kernel writable copies of read-only inputs (a ``broadcast_to`` view), so the
+    signatures of the kernel stay those of writable arrays and the record is the same."""
+    from numba.types import Array
+
+    from amblab.sim import kernel as K
+
+    b, exo, speed, theta = CASES["sched_gain"]()     # an array speed: a read-only view
+    prog = b.build()
+    sp = np.broadcast_to(np.asarray(speed, float), (N,))
+    assert not sp.flags.writeable
+    rec_ro, x_ro, _ = _all_signals(prog, exo, sp, theta, N, "numba")
+    kern = K.kernel_of(prog)
+    sigs = list(kern.signatures)
+    assert sigs and all(t.mutable for sig in sigs for t in sig if isinstance(t, Array))
+    rec_w, x_w, _ = _all_signals(prog, exo, np.array(sp), theta, N, "numba")
+    assert list(kern.signatures) == sigs
+    assert np.array_equal(rec_ro, rec_w) and np.array_equal(x_ro, x_w)

@@ -35,7 +35,7 @@ import os
 import shutil
 import subprocess
 import tempfile
-from collections import OrderedDict
+from collections import Counter, OrderedDict
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +45,7 @@ from .blocks import BLOCKS
 from .blocks._base import STATUS_NONFINITE, STATUS_OK
 from .built import Program
 from .cwriter import CWriter, c_double
+from .kernel import program_opcodes
 from .signals import N_SPECIAL, SIG_SPEED, SIG_SPEED_MEAS, SIG_T, SIG_THETA, SIG_THETA_MEAS, TWO_PI
 
 __all__ = ["CFLAGS", "find_cc", "engine_source", "c_engine", "CEngine", "compiles_done",
@@ -261,12 +262,17 @@ def _c_out(a: np.ndarray, dtype) -> int:
 #: program, as certification makes them, share one entry)
 _MEMO: OrderedDict[str, CEngine] = OrderedDict()
 _MEMO_SIZE = 64
-_COMPILES = [0]
+#: libraries this process compiled, by the opcodes (block kinds) of their programs
+_COMPILES: Counter[frozenset[int]] = Counter()
 
 
-def compiles_done() -> int:
-    """How many libraries this process compiled (not loaded from the kernel folder)."""
-    return _COMPILES[0]
+def compiles_done(prog: Program | None = None) -> int:
+    """How many libraries this process compiled (not loaded from the kernel folder): in all,
+    or of programs with ``prog``'s opcodes (its block kinds and storage variants,
+    :func:`~amblab.sim.kernel.program_opcodes`: the programs one numba kernel runs)."""
+    if prog is None:
+        return sum(_COMPILES.values())
+    return _COMPILES[program_opcodes(prog)]
 
 
 def _program_key(prog: Program) -> str:
@@ -347,7 +353,7 @@ def c_engine(prog: Program, cc: str | None = None) -> CEngine:
     if not path.exists():
         _compile(cc, engine_source(prog), path.parent, path)
         compiled = True
-        _COMPILES[0] += 1
+        _COMPILES[program_opcodes(prog)] += 1
     eng = CEngine(path, compiled)
     _MEMO[key] = eng
     if len(_MEMO) > _MEMO_SIZE:

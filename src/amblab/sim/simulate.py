@@ -28,9 +28,12 @@ ENGINES = ("auto", "c", "numba")
 #: where numba's kernel is compiled: the C compile (0.15-0.8 s) pays for itself there
 C_ABOVE = 4_000_000
 #: ``engine="auto"``, numba's kernel of the program's kinds not compiled yet: the C engine
-#: for the first this many programs a process compiles, then numba's kernel (compiled once
-#: per machine, for every program of those kinds: a sweep of new programs does not compile
-#: one library per run)
+#: for the first this many programs of those kinds (the same opcodes) a process compiles,
+#: then numba's kernel (compiled once per machine, for every program of those kinds: a sweep
+#: of new programs does not compile one library per run). Counted per kinds, not per
+#: process: a process that runs programs of many kinds (a session of scenarios, a test
+#: suite) compiles a library of each (0.15-0.8 s) instead of a numba kernel of each kinds
+#: (seconds each) once it has compiled this many libraries of any kinds
 C_COLD_COMPILES = 8
 
 
@@ -111,7 +114,8 @@ def engine_for(prog: Program, n_ticks: int, engine: str = "auto", kernel: str = 
     the program's library is built (this process or on disk) or for a call of at least
     :data:`C_ABOVE` piece-ticks, numba where its kernel of the program's kinds is compiled
     (this process or on disk), C while this process has compiled fewer than
-    :data:`C_COLD_COMPILES` libraries, numba after. Both engines compute the same
+    :data:`C_COLD_COMPILES` libraries of programs of the same kinds (opcodes), numba
+    after. Both engines compute the same
     operations in the same order: the results are bit-identical.
     """
     if engine not in ENGINES:
@@ -133,7 +137,7 @@ def engine_for(prog: Program, n_ticks: int, engine: str = "auto", kernel: str = 
         return "c"
     if _numba_ready(prog):
         return "numba"
-    return "c" if compiles_done() < C_COLD_COMPILES else "numba"
+    return "c" if compiles_done(prog) < C_COLD_COMPILES else "numba"
 
 
 def _c_run(prog: Program, engine: str):
@@ -173,10 +177,20 @@ def run_ticks(prog: Program, k0: int, k1: int, t_base: float, sim: SimState, exo
                        theta, speed_meas, theta_meas, rec_idx, rec, info, check_every, row0)
     shared = np.zeros(K.SHARED_SIZE)
     run = kern or K.kernel_of(prog)
+    exo, exo_idx, speed, theta, speed_meas, theta_meas, rec_idx = (
+        _writable(x) for x in (exo, exo_idx, speed, theta, speed_meas, theta_meas, rec_idx))
     return run(k0, k1, prog.dt, t_base, sim.sig, sim.state, a["ops"], a["feed"], a["order"],
                a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"], a["p_ptr"], a["par"],
                a["q_ptr"], a["ipar"], a["s_ptr"], exo, exo_idx, speed, theta, speed_meas,
                theta_meas, rec_idx, rec, scratch, shared, info, check_every, row0)
+
+
+def _writable(a):
+    """``a``, or a writable copy of a read-only array (a ``broadcast_to`` view, an HDF5
+    read): numba types a read-only array apart, so each read-only combination of the
+    kernel's inputs would be another compilation of the kernel (seconds to a minute); the
+    kernel only reads these arrays, so the copy computes the same."""
+    return a.copy() if isinstance(a, np.ndarray) and not a.flags.writeable else a
 
 
 def stop_error(prog: Program, status: int, info: np.ndarray, t_base: float = 0.0,
