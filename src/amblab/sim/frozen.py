@@ -28,7 +28,7 @@ import numpy as np
 from .certify import linearized
 from .lti import assemble_broken
 from .program import Program
-from .simulate import SimState, run_ticks
+from .simulate import SimState, engine_run
 
 __all__ = ["tick_maps", "frozen_sensitivity", "plant_input_signal", "PLANT_ENTRY"]
 
@@ -66,11 +66,13 @@ def tick_maps(prog: Program, speed_hz: float, t_s: float,
     one, zero = np.array([float(speed_hz)]), np.zeros(1)
     scratch = np.zeros(prog.scratch_size + 8)
 
+    run = engine_run(prog, 1)  # the engine chosen once: one call per state follows
+
     def tick(state: np.ndarray, exo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         sim = SimState(state, np.zeros(prog.n_signals))
         rec = np.zeros((1, p))
-        run_ticks(prog, 0, 1, float(t_s), sim, exo, exo_idx, one, zero, one, zero, rec_idx,
-                  rec, scratch, 0)
+        run(0, 1, float(t_s), sim, exo, exo_idx, one, zero, one, zero, rec_idx, rec, scratch,
+            0)
         return sim.state, rec[0]
 
     m, h = np.zeros((n, n)), np.zeros((p, n))

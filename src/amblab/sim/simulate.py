@@ -14,7 +14,7 @@ from .blocks import BLOCKS
 from .built import Program
 
 __all__ = ["simulate", "simulate_chunks", "Chunk", "RunEnd", "SimState", "initial_state",
-           "run_ticks", "stop_error", "engine_for", "SPECIALIZE_ABOVE", "C_ABOVE",
+           "run_ticks", "engine_run", "stop_error", "engine_for", "SPECIALIZE_ABOVE", "C_ABOVE",
            "C_COLD_COMPILES", "ENGINES"]
 
 CHECK_EVERY = 1000  # ticks between checks of the state for NaN/inf
@@ -167,22 +167,49 @@ def run_ticks(prog: Program, k0: int, k1: int, t_base: float, sim: SimState, exo
     the block kinds it uses). ``engine``: ``"auto"``, ``"c"`` or ``"numba"``
     (:func:`engine_for`; a given ``kern`` is numba).
     """
+    return engine_run(prog, k1 - k0, engine, kern)(
+        k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas, rec_idx, rec,
+        scratch, check_every, info, row0)
+
+
+def engine_run(prog: Program, n_ticks: int, engine: str = "auto", kern=None
+               ) -> Callable[..., int]:
+    """:func:`run_ticks` of ``prog`` with its engine chosen once, for calls of ``n_ticks``
+    ticks: ``run(k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas,
+    rec_idx, rec, scratch, check_every, info=None, row0=0) -> status``.
+
+    For a caller that makes many short calls of one program (the tick maps: one call per
+    state): the choice (:func:`engine_for`) and the C library's look-up are made once, not
+    per call; each call computes what :func:`run_ticks` computes.
+    """
     a = prog.arrays
-    if info is None:
-        info = np.zeros(K.INFO_SIZE, np.int64)
-    if kern is None and engine_for(prog, k1 - k0, engine) == "c":
-        run = _c_run(prog, engine)
-        if run is not None:
-            return run(k0, k1, prog.dt, t_base, sim.sig, sim.state, exo, exo_idx, speed,
-                       theta, speed_meas, theta_meas, rec_idx, rec, info, check_every, row0)
-    shared = np.zeros(K.SHARED_SIZE)
-    run = kern or K.kernel_of(prog)
-    exo, exo_idx, speed, theta, speed_meas, theta_meas, rec_idx = (
-        _writable(x) for x in (exo, exo_idx, speed, theta, speed_meas, theta_meas, rec_idx))
-    return run(k0, k1, prog.dt, t_base, sim.sig, sim.state, a["ops"], a["feed"], a["order"],
-               a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"], a["p_ptr"], a["par"],
-               a["q_ptr"], a["ipar"], a["s_ptr"], exo, exo_idx, speed, theta, speed_meas,
-               theta_meas, rec_idx, rec, scratch, shared, info, check_every, row0)
+    crun = None
+    if kern is None and engine_for(prog, n_ticks, engine) == "c":
+        crun = _c_run(prog, engine)
+    if crun is not None:
+        def run_c(k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas,
+                  rec_idx, rec, scratch, check_every, info=None, row0=0) -> int:
+            if info is None:
+                info = np.zeros(K.INFO_SIZE, np.int64)
+            return crun(k0, k1, prog.dt, t_base, sim.sig, sim.state, exo, exo_idx, speed,
+                        theta, speed_meas, theta_meas, rec_idx, rec, info, check_every, row0)
+        return run_c
+    kernel = kern or K.kernel_of(prog)
+
+    def run_numba(k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas,
+                  rec_idx, rec, scratch, check_every, info=None, row0=0) -> int:
+        if info is None:
+            info = np.zeros(K.INFO_SIZE, np.int64)
+        shared = np.zeros(K.SHARED_SIZE)
+        exo, exo_idx, speed, theta, speed_meas, theta_meas, rec_idx = (
+            _writable(x) for x in (exo, exo_idx, speed, theta, speed_meas, theta_meas,
+                                   rec_idx))
+        return kernel(k0, k1, prog.dt, t_base, sim.sig, sim.state, a["ops"], a["feed"],
+                      a["order"], a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"],
+                      a["p_ptr"], a["par"], a["q_ptr"], a["ipar"], a["s_ptr"], exo, exo_idx,
+                      speed, theta, speed_meas, theta_meas, rec_idx, rec, scratch, shared,
+                      info, check_every, row0)
+    return run_numba
 
 
 def _writable(a):
