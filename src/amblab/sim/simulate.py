@@ -14,7 +14,7 @@ from .blocks import BLOCKS
 from .built import Program
 
 __all__ = ["simulate", "simulate_chunks", "Chunk", "RunEnd", "SimState", "initial_state",
-           "run_ticks", "tick_runner", "stop_error", "engine_for", "SPECIALIZE_ABOVE", "C_ABOVE",
+           "run_ticks", "engine_run", "stop_error", "engine_for", "SPECIALIZE_ABOVE", "C_ABOVE",
            "C_COLD_COMPILES", "ENGINES"]
 
 CHECK_EVERY = 1000  # ticks between checks of the state for NaN/inf
@@ -28,9 +28,12 @@ ENGINES = ("auto", "c", "numba")
 #: where numba's kernel is compiled: the C compile (0.15-0.8 s) pays for itself there
 C_ABOVE = 4_000_000
 #: ``engine="auto"``, numba's kernel of the program's kinds not compiled yet: the C engine
-#: for the first this many programs a process compiles, then numba's kernel (compiled once
-#: per machine, for every program of those kinds: a sweep of new programs does not compile
-#: one library per run)
+#: for the first this many programs of those kinds (the same opcodes) a process compiles,
+#: then numba's kernel (compiled once per machine, for every program of those kinds: a sweep
+#: of new programs does not compile one library per run). Counted per kinds, not per
+#: process: a process that runs programs of many kinds (a session of scenarios, a test
+#: suite) compiles a library of each (0.15-0.8 s) instead of a numba kernel of each kinds
+#: (seconds each) once it has compiled this many libraries of any kinds
 C_COLD_COMPILES = 8
 
 
@@ -111,7 +114,8 @@ def engine_for(prog: Program, n_ticks: int, engine: str = "auto", kernel: str = 
     the program's library is built (this process or on disk) or for a call of at least
     :data:`C_ABOVE` piece-ticks, numba where its kernel of the program's kinds is compiled
     (this process or on disk), C while this process has compiled fewer than
-    :data:`C_COLD_COMPILES` libraries, numba after. Both engines compute the same
+    :data:`C_COLD_COMPILES` libraries of programs of the same kinds (opcodes), numba
+    after. Both engines compute the same
     operations in the same order: the results are bit-identical.
     """
     if engine not in ENGINES:
@@ -133,7 +137,7 @@ def engine_for(prog: Program, n_ticks: int, engine: str = "auto", kernel: str = 
         return "c"
     if _numba_ready(prog):
         return "numba"
-    return "c" if compiles_done() < C_COLD_COMPILES else "numba"
+    return "c" if compiles_done(prog) < C_COLD_COMPILES else "numba"
 
 
 def _c_run(prog: Program, engine: str):
@@ -163,59 +167,57 @@ def run_ticks(prog: Program, k0: int, k1: int, t_base: float, sim: SimState, exo
     the block kinds it uses). ``engine``: ``"auto"``, ``"c"`` or ``"numba"``
     (:func:`engine_for`; a given ``kern`` is numba).
     """
-    a = prog.arrays
-    if info is None:
-        info = np.zeros(K.INFO_SIZE, np.int64)
-    if kern is None and engine_for(prog, k1 - k0, engine) == "c":
-        run = _c_run(prog, engine)
-        if run is not None:
-            return run(k0, k1, prog.dt, t_base, sim.sig, sim.state, exo, exo_idx, speed,
-                       theta, speed_meas, theta_meas, rec_idx, rec, info, check_every, row0)
-    shared = np.zeros(K.SHARED_SIZE)
-    run = kern or K.kernel_of(prog)
-    return run(k0, k1, prog.dt, t_base, sim.sig, sim.state, a["ops"], a["feed"], a["order"],
-               a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"], a["p_ptr"], a["par"],
-               a["q_ptr"], a["ipar"], a["s_ptr"], exo, exo_idx, speed, theta, speed_meas,
-               theta_meas, rec_idx, rec, scratch, shared, info, check_every, row0)
+    return engine_run(prog, k1 - k0, engine, kern)(
+        k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas, rec_idx, rec,
+        scratch, check_every, info, row0)
 
 
-def tick_runner(prog: Program, n_ticks: int, engine: str = "auto") -> Callable[..., int]:
-    """:func:`run_ticks` with the engine chosen once, for many calls of ``n_ticks`` ticks each
-    (a one-step matrix or tick map: one call per state; choosing per call, as
-    :func:`run_ticks` does, was most of such a call's cost).
+def engine_run(prog: Program, n_ticks: int, engine: str = "auto", kern=None
+               ) -> Callable[..., int]:
+    """:func:`run_ticks` of ``prog`` with its engine chosen once, for calls of ``n_ticks``
+    ticks: ``run(k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas,
+    rec_idx, rec, scratch, check_every, info=None, row0=0) -> status``.
 
-    Returns
-    -------
-    callable
-        ``run(k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas,
-        rec_idx, rec, scratch, check_every, info=None, row0=0) -> status``, as
-        :func:`run_ticks` on the engine :func:`engine_for` chose for ``n_ticks`` (the C
-        engine's library, else numba's kernel of the program's kinds: bit-identical).
+    For a caller that makes many short calls of one program (the tick maps: one call per
+    state): the choice (:func:`engine_for`) and the C library's look-up are made once, not
+    per call; each call computes what :func:`run_ticks` computes.
     """
     a = prog.arrays
-    if engine_for(prog, n_ticks, engine) == "c":
-        c_run = _c_run(prog, engine)
-        if c_run is not None:
-            def run_c(k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas,
-                      rec_idx, rec, scratch, check_every, info=None, row0=0) -> int:
-                info = np.zeros(K.INFO_SIZE, np.int64) if info is None else info
-                return c_run(k0, k1, prog.dt, t_base, sim.sig, sim.state, exo, exo_idx, speed,
-                             theta, speed_meas, theta_meas, rec_idx, rec, info, check_every,
-                             row0)
-            return run_c
-    kern = K.kernel_of(prog)
-    shared = np.zeros(K.SHARED_SIZE)
+    crun = None
+    if kern is None and engine_for(prog, n_ticks, engine) == "c":
+        crun = _c_run(prog, engine)
+    if crun is not None:
+        def run_c(k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas,
+                  rec_idx, rec, scratch, check_every, info=None, row0=0) -> int:
+            if info is None:
+                info = np.zeros(K.INFO_SIZE, np.int64)
+            return crun(k0, k1, prog.dt, t_base, sim.sig, sim.state, exo, exo_idx, speed,
+                        theta, speed_meas, theta_meas, rec_idx, rec, info, check_every, row0)
+        return run_c
+    kernel = kern or K.kernel_of(prog)
 
     def run_numba(k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas,
                   rec_idx, rec, scratch, check_every, info=None, row0=0) -> int:
-        info = np.zeros(K.INFO_SIZE, np.int64) if info is None else info
-        shared[:] = 0.0
-        return kern(k0, k1, prog.dt, t_base, sim.sig, sim.state, a["ops"], a["feed"],
-                    a["order"], a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"], a["p_ptr"],
-                    a["par"], a["q_ptr"], a["ipar"], a["s_ptr"], exo, exo_idx, speed, theta,
-                    speed_meas, theta_meas, rec_idx, rec, scratch, shared, info, check_every,
-                    row0)
+        if info is None:
+            info = np.zeros(K.INFO_SIZE, np.int64)
+        shared = np.zeros(K.SHARED_SIZE)
+        exo, exo_idx, speed, theta, speed_meas, theta_meas, rec_idx = (
+            _writable(x) for x in (exo, exo_idx, speed, theta, speed_meas, theta_meas,
+                                   rec_idx))
+        return kernel(k0, k1, prog.dt, t_base, sim.sig, sim.state, a["ops"], a["feed"],
+                      a["order"], a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"],
+                      a["p_ptr"], a["par"], a["q_ptr"], a["ipar"], a["s_ptr"], exo, exo_idx,
+                      speed, theta, speed_meas, theta_meas, rec_idx, rec, scratch, shared,
+                      info, check_every, row0)
     return run_numba
+
+
+def _writable(a):
+    """``a``, or a writable copy of a read-only array (a ``broadcast_to`` view, an HDF5
+    read): numba types a read-only array apart, so each read-only combination of the
+    kernel's inputs would be another compilation of the kernel (seconds to a minute); the
+    kernel only reads these arrays, so the copy computes the same."""
+    return a.copy() if isinstance(a, np.ndarray) and not a.flags.writeable else a
 
 
 def stop_error(prog: Program, status: int, info: np.ndarray, t_base: float = 0.0,
