@@ -89,8 +89,9 @@ def check_zone(report: LoopReport, max_zone: str | None, run_label: str) -> None
             f"[checks] max_zone = \"{max_zone}\": {why}")
 
 
-def zone_warning(report: LoopReport, run_label: str) -> str | None:
-    """The warning of a zone C/D loop (also issued as a :class:`StabilityWarning`), or None."""
+def zone_warning(report: LoopReport, run_label: str, stacklevel: int = 3) -> str | None:
+    """The warning of a zone C/D loop (also issued as a :class:`StabilityWarning` with
+    ``stacklevel``: the default names the caller of this function's caller), or None."""
     if report.zone not in ("C", "D"):
         return None
     w = report.worst
@@ -101,7 +102,7 @@ def zone_warning(report: LoopReport, run_label: str) -> str | None:
            f" ({w.speed_hz:g} Hz rotor speed)"
            + ("" if m.stable and all(report.stable) else ", closed loop unstable")
            + "; set [checks] max_zone to refuse such loops")
-    warnings.warn(msg, StabilityWarning, stacklevel=3)
+    warnings.warn(msg, StabilityWarning, stacklevel=stacklevel)
     return msg
 
 

@@ -141,6 +141,9 @@ class Loop:
     contact: ContactPlan | None = None  # touchdown = "contact": the nonlinear rotor
     healthy: Program | None = None  # the loop before its [[event]] faults (certified)
     signal_channels: dict = field(default_factory=dict)  # name -> (channels, units)
+    #: what ``amblab.run`` computes after the simulation (:func:`_deferred_reports`): the
+    #: stability report and the modes, so that the first tick does not wait for them
+    deferred: tuple[bool, bool] = (False, False)
 
     def analysed(self) -> Loop:
         """The loop the certificate and the stability report read: before the faults."""
@@ -514,14 +517,34 @@ def _in_variant(r: Scenario, base: Scenario) -> Iterator[None]:
 
 
 def _build_loops(runs: list[Scenario], stream: bool | None) -> list[tuple[Scenario, Loop]]:
-    """Every run's loop, built and its recorded signals checked."""
+    """Every run's loop, built and its recorded signals checked. The stability report and
+    the modes are left for after the simulation (:func:`_deferred_reports`), except the
+    report of a run whose ``[checks] max_zone`` refuses a loop (that one comes first)."""
     loops = []
     for r in runs:
         with _in_variant(r, runs[0]):
-            loop = build_loop(r, stream=use_stream(r, stream))
+            loop = build_loop(r, stream=use_stream(r, stream), stability_report=False,
+                              modes=False)
+            loop.deferred = (loop.stability is None, True)
             _check_signals(r, loop)
         loops.append((r, loop))
     return loops
+
+
+def _deferred_reports(scn: Scenario, loop: Loop) -> None:
+    """The stability report and the modes of a loop built by :func:`_build_loops`, computed
+    once its simulation has run (the same functions and grid as :func:`build_loop`), and the
+    warning of a zone C/D loop (it names the caller of :func:`run`)."""
+    report, modes = loop.deferred
+    loop.deferred = (False, False)
+    grid = _speed_grid(loop.speed_stats or loop.speed_hz)
+    if report:
+        loop.stability = _stability_report(loop, scn.stabilizer, grid)
+        msg = zone_warning(loop.stability, scn.label, stacklevel=6)
+        if msg:
+            loop.warnings.append(msg)
+    if modes:
+        loop.modes = loop_modes(loop, grid, scn.orders)
 
 
 def _checked_cost(loops: list[tuple[Scenario, Loop]], max_wall_s: float | None,
@@ -652,6 +675,8 @@ def run(scenario: Scenario | str, *, plant=None, controller=None,
     cost = _checked_cost(loops, scn.max_wall_s, stream, on_cost)
     built = _certify_loops(loops, certify_first)
     for r, loop, _ in built:  # warned here: the warning names the caller of run
+        if loop.stability is None:  # computed after the simulation (_deferred_reports)
+            continue
         msg = zone_warning(loop.stability, r.label)
         if msg:
             loop.warnings.append(msg)
@@ -706,11 +731,12 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     if cert is not None:
         # speeds, radii, the limiting mode, notes; "assumes": nonlinear blocks' stand-ins
         meta["certificate"] = cert.as_dict()
-    if loop.stability is not None:
-        meta["stability"] = loop.stability.as_dict()
-    if loop.modes is not None:
-        meta["modes"] = loop.modes.as_dict()
-    if loop.warnings:
+    later = any(loop.deferred)  # computed after the simulation: their places kept
+    if loop.stability is not None or later:
+        meta["stability"] = loop.stability.as_dict() if loop.stability is not None else None
+    if loop.modes is not None or later:
+        meta["modes"] = loop.modes.as_dict() if loop.modes is not None else None
+    if loop.warnings or later:
         meta["warnings"] = list(loop.warnings)
     if scn.compress:
         meta["hdf5_compress"] = True
@@ -743,6 +769,17 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     rec = record_run(RecordPlan.of(scn, stream), loop, record, chans, units, progress,
                      chunk_steps=chunk_steps)
     wall = time.perf_counter() - t0
+    if later:  # the stability report and the modes (amblab.run: after the simulation)
+        _deferred_reports(scn, loop)
+        for key, val in (("stability", loop.stability), ("modes", loop.modes)):
+            if val is None:
+                meta.pop(key)
+            else:
+                meta[key] = val.as_dict()
+        if loop.warnings:
+            meta["warnings"] = list(loop.warnings)
+        else:
+            meta.pop("warnings")
     meta["wall_s"] = wall
     meta["wall_ms_per_simulated_s"] = 1e3 * wall / scn.duration_s
     if rec.store is not None:

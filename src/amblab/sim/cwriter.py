@@ -75,7 +75,7 @@ class CWriter:
 
     def __init__(self, sig_slot: dict[int, str], special: dict[int, str], prefix: str = "K",
                  whole_loop: bool = False, dt: float = 0.0,
-                 state_offsets: dict[int, int] | None = None):
+                 state_offsets: dict[int, int] | None = None, runtime_params: bool = False):
         self.sig_slot = sig_slot
         self.special = special
         self.prefix = prefix
@@ -85,6 +85,12 @@ class CWriter:
         self.dt = dt
         #: the C engine's layout (piece -> offset in its state vector ``X``), or None
         self.state_offsets = state_offsets
+        #: the C engine's one library per structure: the literals of :meth:`lit` and
+        #: :meth:`dlit` are elements of the run-time array ``amb_L`` (:attr:`params`), the
+        #: double tables of :meth:`table` are read from ``amb_P`` by the caller's layout
+        self.runtime_params = runtime_params
+        #: the values of the run-time literals ``amb_L[i]``, in order
+        self.params: list[float] = []
         #: pieces whose output code may stop the run (:meth:`stop_if`)
         self.stops: set[int] = set()
         #: shared per-step helpers the emitted code needs ("kt": the Kang & Tsao cos cache)
@@ -159,15 +165,37 @@ class CWriter:
     # -- numbers ------------------------------------------------------------------------------
     def lit(self, v: float) -> str:
         """An ``amb_real`` literal (:func:`c_real`; in the C engine, double only, so without
-        the float build's range check)."""
+        the float build's range check; with ``runtime_params``, a finite value is the next
+        element of ``amb_L``, read at run time: the same double, so the same operations)."""
         if self.state_offsets is None:
             return c_real(v)
         v = float(v)
         if math.isinf(v):
             return "AMB_INF" if v > 0 else "(-AMB_INF)"
+        if self.runtime_params:
+            return self._param(v)
         return f"AMB_R({c_double(v)})"
 
-    dlit = staticmethod(c_double)
+    def dlit(self, v: float) -> str:
+        """A double literal (:func:`c_double`; with ``runtime_params``, an element of
+        ``amb_L`` as :meth:`lit`)."""
+        if self.runtime_params and math.isfinite(float(v)):
+            return self._param(float(v))
+        return c_double(v)
+
+    def switch(self, active) -> str | None:
+        """A nonlinear block's switch field (``active``; 0 in the linearized copy that
+        certification runs): None when the code is statically off (the identity or no stop),
+        ``""`` when statically on, or with ``runtime_params`` a C condition read at run time
+        (the program and its linearized copy then share one source)."""
+        if self.runtime_params:
+            return f"({self._param(float(active))} != 0.0)"
+        return "" if active else None
+
+    def _param(self, v: float) -> str:
+        c_double(v)  # a finite number (NaN refused as in a literal)
+        self.params.append(v)
+        return f"amb_L[{len(self.params) - 1}]"
 
     def table(self, values, ctype: str = "amb_real") -> str:
         """Name of a ``static const`` table holding ``values`` (identical tables shared)."""

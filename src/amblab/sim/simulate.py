@@ -230,6 +230,13 @@ def _choose_kernel(prog: Program, kernel: str, n_steps: int, exo_idx, rec_idx):
     return memo[key]
 
 
+def _all_finite(arr: np.ndarray) -> bool:
+    """True when every element is finite: the sum of the elements first (one pass, no
+    temporary array; a NaN or an infinity makes it non-finite), element by element only
+    when that sum is not finite (finite values whose sum overflows)."""
+    return bool(np.isfinite(np.sum(arr))) or bool(np.all(np.isfinite(arr)))
+
+
 def _series(name: str, x, n: int, default: float | np.ndarray | None) -> np.ndarray:
     if x is None:
         if default is None:
@@ -240,15 +247,18 @@ def _series(name: str, x, n: int, default: float | np.ndarray | None) -> np.ndar
         arr = np.full(n, float(arr))
     if arr.shape != (n,):
         raise ConfigError(name, arr.shape, f"shape ({n},)")
-    bad = ~np.isfinite(arr)
-    if bad.any():
+    if not _all_finite(arr):
+        bad = ~np.isfinite(arr)
         raise SignalError(f"{name} has a non-finite value at sample {int(np.argmax(bad))}")
     return np.ascontiguousarray(arr)
 
 
-def _exo_rows(prog: Program, exo: Mapping[str, np.ndarray], k0: int, n: int) -> np.ndarray:
+def _exo_rows(prog: Program, exo: Mapping[str, np.ndarray], k0: int, n: int,
+              blocks: bool = False) -> np.ndarray | list[np.ndarray]:
     """The exogenous signals of ticks ``k0 .. k0 + n - 1`` side by side ``(n, width)``, in
-    the program's order, each checked (present, shape ``(n, width)``, finite)."""
+    the program's order, each checked (present, shape ``(n, width)``, finite); ``blocks``:
+    the list of the signals' arrays ``(n, width)`` instead (the C engine reads them where
+    they are, :func:`_stacked` makes the array)."""
     cols = []
     for name in prog.exogenous:
         w = prog.width(name)
@@ -259,12 +269,19 @@ def _exo_rows(prog: Program, exo: Mapping[str, np.ndarray], k0: int, n: int) -> 
             arr = arr[:, None]
         if arr.shape != (n, w):
             raise ConfigError(f"exo.{name}", arr.shape, f"shape ({n}, {w})")
-        if not np.all(np.isfinite(arr)):
+        if not _all_finite(arr):
             bad = np.argwhere(~np.isfinite(arr))[0]
             raise SignalError(f"exogenous signal {name!r} channel {int(bad[1])} is not finite "
                               f"at sample {k0 + int(bad[0])} "
                               f"(t = {k0 * prog.dt + bad[0] * prog.dt:.6g} s)")
-        cols.append(arr)
+        cols.append(np.ascontiguousarray(arr))
+    return cols if blocks else _stacked(cols, n)
+
+
+def _stacked(cols, n: int) -> np.ndarray:
+    """The exogenous blocks of :func:`_exo_rows` as one array ``(n, width)`` (numba's)."""
+    if not isinstance(cols, list):
+        return cols
     return np.ascontiguousarray(np.hstack(cols)) if cols else np.zeros((n, 0))
 
 
@@ -339,7 +356,8 @@ def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | Non
     unknown = set(exo) - set(prog.exogenous)
     if unknown:
         raise ConfigError("exo", sorted(unknown), f"exogenous signals among {prog.exogenous}")
-    exo_arr = _exo_rows(prog, exo, 0, n_steps)
+    c_first = engine_for(prog, n_steps, engine, kernel) == "c"  # blocks, not stacked
+    exo_arr = _exo_rows(prog, exo, 0, n_steps, blocks=c_first)
     exo_idx = _exo_index(prog)
     speed = _series("speed_hz", speed_hz, n_steps, 0.0)
     theta = _series("theta_rad", theta_rad, n_steps, 0.0)
@@ -397,10 +415,12 @@ def _drive(prog: Program, n_steps: int, fetch, rec_idx, exo_idx, rec, emit, st: 
             status = crun(k, k1, prog.dt, 0.0, st.sig, st.state, exo_arr, exo_idx, speed,
                           theta, speed_m, theta_m, rec_idx, rec, info, CHECK_EVERY, row0)
         elif spec is None:
+            exo_arr = _stacked(exo_arr, k1 - row0)
             status = run_ticks(prog, k, k1, 0.0, st, exo_arr, exo_idx, speed, theta, speed_m,
                                theta_m, rec_idx, rec, scratch, CHECK_EVERY, info, row0,
                                engine="numba")
         else:
+            exo_arr = _stacked(exo_arr, k1 - row0)
             a = prog.arrays
             status = spec(k, k1, prog.dt, 0.0, st.sig, st.state, a["par"], a["ipar"],
                           a["in_idx"], a["out_idx"], exo_arr, speed, theta, speed_m, theta_m,
@@ -512,10 +532,12 @@ def simulate_chunks(prog: Program, n_steps: int, source: Callable[[int, int], Ch
     m = max(1, min(int(chunk_steps), n_steps))
     rec = np.zeros((m, len(rec_idx_arr)))
 
+    c_first = engine_for(prog, n_steps, engine, kernel) == "c"  # blocks, not stacked
+
     def fetch(k0, k1):
         c = source(k0, k1)
         n = k1 - k0
-        exo_arr = _exo_rows(prog, c.exo, k0, n)
+        exo_arr = _exo_rows(prog, c.exo, k0, n, blocks=c_first)
         sp = _series("speed_hz", c.speed_hz, n, 0.0)
         th = _series("theta_rad", c.theta_rad, n, 0.0)
         return (exo_arr, sp, th, _series("speed_meas_hz", c.speed_meas_hz, n, sp),

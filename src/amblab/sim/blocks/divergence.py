@@ -144,11 +144,13 @@ class _Divergence(Block):
         f = LAYOUT.unpack(piece)
         inv = f["inv_bound"]
         lines = ["amb_real worst = AMB_R(0.0), r;"]
+        act = cw.switch(f["active"])  # off (certification): no stop
         for i in range(len(piece.inputs)):
             lines += [f"r = fabs({cw.i(i)}) * {cw.lit(float(inv[i]))};",
                       "if (r > worst) worst = r;"]
-            if f["active"]:
-                lines += cw.stop_if("!(r <= AMB_R(1.0))", STATUS, i)  # NaN included
+            if act is not None:
+                cond = "!(r <= AMB_R(1.0))"  # NaN included
+                lines += cw.stop_if(f"{act} && {cond}" if act else cond, STATUS, i)
         cw.flop(len(piece.inputs))
         cw.out(lines + [f"{cw.o(0)} = worst;"])
 

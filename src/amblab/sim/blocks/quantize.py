@@ -118,16 +118,21 @@ class _Quantize(Block):
     def emit_c(self, piece, cw):
         f = LAYOUT.unpack(piece)
         cw.out("double v, n;")
+        act = cw.switch(f["active"])  # off (certification): the identity
         for i in range(len(piece.outputs)):
-            if not f["active"]:   # off (certification): the identity
+            if act is None:
                 cw.out(f"{cw.o(i)} = {cw.i(i)};")
                 continue
             q, lo, hi = (cw.dlit(float(f[k][i])) for k in ("q", "nmin", "nmax"))
             lo1 = cw.dlit(float(f["nmin"][i]) + 1.0)
-            cw.out([f"v = (double){cw.i(i)} / {q} + 0.5;",
+            code = [f"v = (double){cw.i(i)} / {q} + 0.5;",
                     f"if (v < {lo1}) n = {lo}; else if (v >= {hi}) n = {hi};",
                     "else if (v == v) n = floor(v); else n = v;",
-                    f"{cw.o(i)} = (amb_real)(n * {q});"])
+                    f"{cw.o(i)} = (amb_real)(n * {q});"]
+            if act:
+                code = [f"if ({act}) {{", *(f"    {c}" for c in code), "} else {",
+                        f"    {cw.o(i)} = {cw.i(i)};", "}"]
+            cw.out(code)
             cw.fcall("floor")
             cw.flop(3)
 

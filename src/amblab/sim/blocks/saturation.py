@@ -109,16 +109,19 @@ class _Saturation(Block):
     def emit_c(self, piece, cw):
         f = LAYOUT.unpack(piece)
         cw.out("amb_real v;")
+        act = cw.switch(f["active"])  # off (certification): the identity
         for i in range(len(piece.outputs)):
             lines = [f"v = {cw.i(i)};"]
             lo, hi = float(f["lo"][i]), float(f["hi"][i])
             cond = []
-            if not f["active"]:   # off (certification): the identity
+            if act is None:
                 lo, hi = -np.inf, np.inf
             if lo > -np.inf:
                 cond.append(f"if (v < {cw.lit(lo)}) v = {cw.lit(lo)};")
             if hi < np.inf:
                 cond.append(("else " if cond else "") + f"if (v > {cw.lit(hi)}) v = {cw.lit(hi)};")
+            if act and cond:
+                cond = [f"if ({act}) {{", *(f"    {c}" for c in cond), "}"]
             cw.out(lines + cond + [f"{cw.o(i)} = v;"])
 
 

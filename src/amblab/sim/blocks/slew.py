@@ -94,13 +94,15 @@ class _Slew(Block):
     def emit_c(self, piece, cw):
         f = LAYOUT.unpack(piece)
         cw.out("amb_real v, d;")
+        act = cw.switch(f["active"])  # off (certification): the identity
         for i in range(len(piece.outputs)):
             m = float(f["step"][i])
             lines = [f"v = {cw.i(i)};"]
-            if m < np.inf and f["active"]:   # off (certification): the identity
-                lines += [f"d = v - {cw.x(i)};",
-                          f"if (d > {cw.lit(m)}) v = {cw.x(i)} + {cw.lit(m)};",
-                          f"else if (d < -{cw.lit(m)}) v = {cw.x(i)} - {cw.lit(m)};"]
+            if m < np.inf and act is not None:
+                lim = [f"d = v - {cw.x(i)};",
+                       f"if (d > {cw.lit(m)}) v = {cw.x(i)} + {cw.lit(m)};",
+                       f"else if (d < -{cw.lit(m)}) v = {cw.x(i)} - {cw.lit(m)};"]
+                lines += [f"if ({act}) {{", *(f"    {c}" for c in lim), "}"] if act else lim
                 cw.flop(2)
             cw.out(lines + [f"{cw.x(i)} = v;", f"{cw.o(i)} = v;"])
 

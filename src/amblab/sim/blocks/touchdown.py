@@ -153,11 +153,12 @@ class _Touchdown(Block):
         ni, no = len(piece.inputs), len(piece.outputs)
         lines = cw.affine([(w.reshape(no, ni), [cw.i(j) for j in range(ni)])],
                           [cw.o(i) for i in range(no)])
-        if f["active"]:
+        act = cw.switch(f["active"])  # off (certification): no stop
+        if act is not None:
             for p in range(f["planes"]):
                 x, y = cw.o(2 * p), cw.o(2 * p + 1)
-                lines += cw.stop_if(f"{x} * {x} + {y} * {y} > {cw.dlit(float(f['c2'][p]))}",
-                                    STATUS, p)
+                cond = f"{x} * {x} + {y} * {y} > {cw.dlit(float(f['c2'][p]))}"
+                lines += cw.stop_if(f"{act} && {cond}" if act else cond, STATUS, p)
         cw.out(lines)
 
 
