@@ -61,6 +61,9 @@ def linearized(prog: Program) -> Program:
     """
     if all(BLOCKS[pc.kind].linear for pc in prog.pieces):
         return prog
+    done = prog.__dict__.get("_linearized")  # one copy per program: its engine found once
+    if done is not None:
+        return done
     arrays = dict(prog.arrays)
     arrays["par"] = arrays["par"].copy()
     arrays["ipar"] = arrays["ipar"].copy()
@@ -76,7 +79,10 @@ def linearized(prog: Program) -> Program:
         arrays["par"][p0:p0 + len(lp.par)] = lp.par
         arrays["ipar"][q0:q0 + len(lp.ipar)] = lp.ipar
         pieces[i] = lp
-    return replace(prog, arrays=arrays, pieces=pieces)
+    out = replace(prog, arrays=arrays, pieces=pieces)
+    out.__dict__["_linearized"] = out
+    prog.__dict__["_linearized"] = out
+    return out
 
 
 def linear_notes(prog: Program) -> list[str]:
