@@ -129,3 +129,19 @@ def test_a_linearized_copy_shares_the_library(case, tmp_path, monkeypatch):
         rec_c, _, _ = _all_signals(p, exo, speed, theta, N, "c")
         rec_n, _, _ = _all_signals(p, exo, speed, theta, N, "numba")
         assert np.array_equal(rec_c, rec_n)
+
+
+def test_structures_compiled_side_by_side(tmp_path, monkeypatch):
+    """``prepare_libraries`` compiles each structure once (a linearized copy and a program of
+    new coefficients are no new structure); the engine still gives numba's results."""
+    b, exo, speed, theta = CASES["saturation"]()
+    sat = b.build()
+    progs = [sat, linearized(sat), _lti_loop(1.1), _lti_loop(1.3)]
+    with monkeypatch.context() as m:  # an empty kernel folder
+        m.setenv("AMBLAB_CACHE_DIR", str(tmp_path))
+        assert c_engine.prepare_libraries(progs) == 2
+        assert c_engine.prepare_libraries(progs) == 0   # built: nothing to do
+        assert len(list((tmp_path / "kernels").glob("c_*.so"))) == 2
+    rec_c, _, _ = _all_signals(sat, exo, speed, theta, N, "c")
+    rec_n, _, _ = _all_signals(sat, exo, speed, theta, N, "numba")
+    assert np.array_equal(rec_c, rec_n)

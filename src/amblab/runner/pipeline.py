@@ -58,9 +58,11 @@ from ..scenario import Scenario, load_scenario, scenario_from_dict
 from ..scenario.limits import add_actuator, add_adc, add_checks
 from ..scenario.measurement import sensor_gains
 from ..sim import LoopBuilder, Program
-from ..sim.certify import MAX_PERIOD_TICKS, Certificate
+from ..sim.c_engine import prepare_libraries
+from ..sim.certify import MAX_PERIOD_TICKS, Certificate, linearized
 from ..sim.certify_grid import certify_range
 from ..sim.rate_check import check_speed_rate, segment_spans
+from ..sim.simulate import engine_for
 from ..stabilizers.cross_feedback import report_speeds
 from ..stabilizers.from_table import STABILIZERS, stabilizer_table
 from .contact import (
@@ -547,6 +549,18 @@ def _deferred_reports(scn: Scenario, loop: Loop) -> None:
         loop.modes = loop_modes(loop, grid, scn.orders)
 
 
+def _prepare_engines(loops: list[tuple[Scenario, Loop]]) -> None:
+    """The C libraries of the built loops' structures (each run's program and the linearized
+    copy its certification reads) compiled side by side, before the cost probe and the
+    certification ask for them one after the other (:func:`amblab.sim.c_engine.
+    prepare_libraries`; only where the run takes the C engine)."""
+    progs = []
+    for r, loop in loops:
+        if engine_for(loop.program, r.n_steps) == "c":
+            progs += [loop.program, linearized(loop.analysed().program)]
+    prepare_libraries(progs)
+
+
 def _checked_cost(loops: list[tuple[Scenario, Loop]], max_wall_s: float | None,
                   stream: bool | None, on_cost: Callable[[RunCost], None] | None) -> RunCost:
     """The runs' cost, measured on the built loops; refused above ``max_wall_s`` [s] or when
@@ -671,6 +685,7 @@ def run(scenario: Scenario | str, *, plant=None, controller=None,
     if callable(phase):  # design and certification come first; the first run compiles
         phase("compiling and certifying")
     loops = _build_loops(runs, stream)
+    _prepare_engines(loops)
     # the cost, measured on the built loops before the certification's passes over the run
     cost = _checked_cost(loops, scn.max_wall_s, stream, on_cost)
     built = _certify_loops(loops, certify_first)

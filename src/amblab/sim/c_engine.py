@@ -50,8 +50,8 @@ from .built import Program
 from .cwriter import CWriter, c_double
 from .signals import N_SPECIAL, SIG_SPEED, SIG_SPEED_MEAS, SIG_T, SIG_THETA, SIG_THETA_MEAS, TWO_PI
 
-__all__ = ["CFLAGS", "find_cc", "engine_source", "c_engine", "CEngine", "compiles_done",
-           "is_cached"]
+__all__ = ["CFLAGS", "find_cc", "engine_source", "engine_parts", "c_engine", "CEngine",
+           "compiles_done", "is_cached", "prepare_libraries"]
 
 #: flags of the engine's library: the double operations exactly as written (no contraction
 #: into fused multiply-adds, no fast-math); ``-fPIC -shared`` for a library ctypes loads
@@ -416,6 +416,46 @@ def c_engine(prog: Program, cc: str | None = None) -> CEngine:
     if len(_MEMO) > _MEMO_SIZE:
         _MEMO.popitem(last=False)
     return eng
+
+
+def prepare_libraries(progs, cc: str | None = None) -> int:
+    """Compile the libraries of the programs' structures not built yet side by side (one
+    compiler process per structure, at most one per core), before they are asked for: a
+    scenario's runs then wait for the slowest compile, not for their sum. A program the
+    emitters refuse, or a failed compile, is left to :func:`c_engine` (which says why).
+
+    Returns
+    -------
+    int
+        The libraries compiled.
+    """
+    cc = cc or find_cc()
+    if cc is None:
+        return 0
+    todo: dict[Path, str] = {}
+    for prog in progs:
+        try:
+            path = _library_path(prog, cc)
+        except ConfigError:
+            continue
+        if path not in _LIBS and not path.exists() and path not in todo:
+            todo[path] = _parts(prog)[0]
+    if len(todo) < 2:  # one compile: made when it is asked for
+        return 0
+
+    def build(item: tuple[Path, str]) -> bool:
+        try:
+            _compile(cc, item[1], item[0].parent, item[0])
+        except SimulationError:
+            return False
+        return True
+
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=min(len(todo), os.cpu_count() or 1)) as pool:
+        done = sum(pool.map(build, todo.items()))
+    _COMPILES[0] += done
+    return done
 
 
 def _compile(cc: str, src: str, folder: Path, path: Path) -> None:
