@@ -197,36 +197,41 @@ def test_engine_choice(monkeypatch):
 
 _COLD_RULE = """
 import control
+import numpy as np
 from amblab.sim import LoopBuilder, c_engine
 from amblab.sim.simulate import C_COLD_COMPILES, engine_for
 
-def loop(k, kind):
+def loop(n, kind, k=2.0):
+    # an n-state controller (dense matrices: the same storage variant, the same kinds);
+    # the state count makes another structure, k (not 0 or 1) only other coefficients
     b = LoopBuilder(1e-3)
     b.signal("r", 1)
     b.plant("P", control.tf([1.0], [1.0, 1.0]), u="u", y="y")
     b.sum("e", [("r", 1.0), ("y", -1.0)])
     if kind == "lti":
-        b.lti("C", control.ss([[0.5]], [[1.0]], [[0.2]], [[k]], 1e-3), u="e", y="u")
+        b.lti("C", control.ss(np.full((n, n), 0.5 / n), np.ones((n, 1)),
+                              np.full((1, n), 0.2), [[k]], 1e-3), u="e", y="u")
     else:
         b.gain("C", [[k]], u="e", y="u")
     return b.build()
 
 seen = []
-for i in range(C_COLD_COMPILES):         # new programs of one structure: C, each compiled
-    prog = loop(1.0 + i, "lti")
+for i in range(C_COLD_COMPILES):         # new structures of one set of kinds: C, compiled
+    prog = loop(1 + i, "lti")
     seen.append(engine_for(prog, 100))
     assert c_engine.c_engine(prog).compiled
 print(" ".join(seen))
-print(c_engine.compiles_done(), engine_for(loop(99.0, "lti"), 100),
-      engine_for(loop(2.0, "gain"), 100))
+print(c_engine.compiles_done(), engine_for(loop(20, "lti"), 100),
+      engine_for(loop(1, "lti", k=5.0), 100), engine_for(loop(1, "gain"), 100))
 """
 
 
 def test_the_c_engine_is_taken_for_the_first_programs_of_each_kinds(tmp_path):
     """``engine="auto"`` with numba's kernels not compiled (a fresh kernel folder, a new
-    process): C for the first ``C_COLD_COMPILES`` new programs of one set of block kinds,
-    then numba (one kernel for all the programs of those kinds); a program of other kinds
-    is still C: the count is per kinds, not per process."""
+    process): C for the first ``C_COLD_COMPILES`` new structures of one set of block kinds,
+    then numba (one kernel for all the programs of those kinds); new coefficients of a
+    structure already built are C (its library reads them at run time); a program of other
+    kinds is still C: the count is per kinds, not per process."""
     import os
     import subprocess
     import sys
@@ -242,7 +247,7 @@ def test_the_c_engine_is_taken_for_the_first_programs_of_each_kinds(tmp_path):
                          text=True, check=True, timeout=600)
     first, last = res.stdout.strip().splitlines()[-2:]
     assert first.split() == ["c"] * C_COLD_COMPILES
-    assert last.split() == [str(C_COLD_COMPILES), "numba", "c"]
+    assert last.split() == [str(C_COLD_COMPILES), "numba", "c", "c"]
 
 
 def test_read_only_inputs_run_the_kernel_compiled_for_writable_ones():
