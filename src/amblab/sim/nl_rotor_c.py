@@ -10,12 +10,16 @@ __all__ = ["emit"]
 
 _BODY = r"""
 const amb_real *P = {tab};
+const amb_real *RK = {rktab};
 amb_real X0[{nx}], XS[{nx}], KA[{nx}], KD[{nx}], XF[{nx}], XT[{nx}], AUX[6], U[5], MD[2];
+amb_real KS[7 * {nx}], XE[{nx}];
 const int act = {act};
 const int nsub = {nsub};
+const int adp = {adp};
 int j, ps, stg, pl, ax, last, npass, ns, powered, freesp, nsd, redo, loc, fresh, nsplit;
-int refine, wp;
+int refine, wp, nstg, pick, land, atmin, rejected;
 amb_real h, hh, rest, ta, tb, gta, gtb, th;
+amb_real hmin, hprop, nfev, nforce, ea0, ea1, ea2, ea3, errn, tdone;
 amb_real m, it, ipol, kmag, g0, ib, fsat, coil_l, coil_r, ka, vmax, cb, kc, dc;
 amb_real law, mu, veps, rr, jr, kil, kxl, grav, err, lgap;
 {inputs}
@@ -24,6 +28,17 @@ freesp = act == 1 && P[{P_SF}] > 0.5;
 if (!freesp) {xom} = {twopi} * spd;
 npass = (act == 1 && {chk} == 1) ? 2 : 1;
 loc = act == 1 ? {loc} : 0;
+if (adp == 1) npass = 1;
+nstg = adp == 1 ? 7 : 4;
+hmin = {dt} / {maxsub};
+hprop = {xh} > 0.0 ? {xh} : {dt};
+nfev = {xnf};
+nforce = {xfo};
+ea0 = 0.0;
+ea1 = 0.0;
+ea2 = 0.0;
+ea3 = 0.0;
+errn = 0.0;
 m = P[{P_M}]; it = P[{P_IT}]; ipol = P[{P_IP}]; kmag = P[{P_K}]; g0 = P[{P_G0}];
 ib = P[{P_I0}]; fsat = P[{P_FS}]; coil_l = P[{P_L}]; coil_r = P[{P_R}]; ka = P[{P_KA}];
 vmax = P[{P_V}]; cb = P[{P_CB}]; kc = P[{P_KC}]; dc = P[{P_DC}]; law = P[{P_LAW}];
@@ -33,7 +48,7 @@ grav = act == 1 ? P[{P_G}] : 0.0;
 lgap = P[{P_LG}];
 for (j = 0; j < 6; j++) AUX[j] = 0.0;
 for (ps = 0; ps < npass; ps++) {{
-    ns = ps == 0 ? nsub : nsub / 2;
+    ns = adp == 1 ? 1 : (ps == 0 ? nsub : nsub / 2);
     h = {dt} / ns;
     {load}
     nsd = 0;
@@ -48,6 +63,11 @@ for (ps = 0; ps < npass; ps++) {{
     gta = 0.0;
     gtb = 0.0;
     th = 1.0;
+    tdone = 0.0;
+    pick = adp == 1;
+    land = 0;
+    atmin = 0;
+    rejected = 0;
     for (;;) {{
         if (fresh && loc == 1) {{
             for (pl = 0; pl < 2; pl++) {{
@@ -57,16 +77,39 @@ for (ps = 0; ps < npass; ps++) {{
             }}
             fresh = 0;
         }}
+        if (pick) {{
+            amb_real rem = {dt} - tdone;
+            amb_real hq = fmax(hprop, hmin);
+            amb_real nq;
+            atmin = hq <= hmin;
+            nq = ceil(rem / hq);
+            if (nq <= 1.0) {{
+                hh = rem;
+                land = 1;
+            }} else {{
+                hh = rem / nq;
+                land = 0;
+            }}
+            pick = 0;
+        }}
         last = nsd == ns;
         for (j = 0; j < {nx}; j++) KA[j] = 0.0;
-        for (stg = 0; stg < 4; stg++) {{
+        for (stg = 0; stg < nstg; stg++) {{
             amb_real om, phi, fxc, fyc, mb, mg, trot;
             if (stg == 0) {{
                 for (j = 0; j < {nx}; j++) XS[j] = X0[j];
+            }} else if (adp == 1) {{
+                int i;
+                for (j = 0; j < {nx}; j++) {{
+                    amb_real acc = 0.0;
+                    for (i = 0; i < stg; i++) acc += RK[{rka} + 7 * stg + i] * KS[i * {nx} + j];
+                    XS[j] = X0[j] + hh * acc;
+                }}
             }} else {{
                 amb_real cst = stg < 3 ? 0.5 * hh : hh;
                 for (j = 0; j < {nx}; j++) XS[j] = X0[j] + cst * KD[j];
             }}
+            nfev += 1.0;
             om = XS[{X_OM}];
             phi = XS[{X_PHI}];
             fxc = 0.0;
@@ -189,15 +232,50 @@ for (ps = 0; ps < npass; ps++) {{
             KD[{X_PHI}] = om;
             KD[{X_OM}] = freesp ? trot / ipol : 0.0;
             if (last) break;
-            {{
+            if (adp == 1) {{
+                for (j = 0; j < {nx}; j++) KS[stg * {nx} + j] = KD[j];
+            }} else {{
                 amb_real wst = (stg == 0 || stg == 3) ? 1.0 : 2.0;
                 for (j = 0; j < {nx}; j++) KA[j] += wst * KD[j];
             }}
         }}
         if (last) break;
-        for (j = 0; j < {nx}; j++) XT[j] = X0[j] + hh / 6.0 * KA[j];
+        if (adp == 1) {{
+            int i;
+            errn = 0.0;
+            for (j = 0; j < {nx}; j++) {{
+                amb_real acc = 0.0, acce = 0.0, xn, ej, sc;
+                for (i = 0; i < 7; i++) {{
+                    acc += RK[{rkb} + i] * KS[i * {nx} + j];
+                    acce += RK[{rke} + i] * KS[i * {nx} + j];
+                }}
+                xn = X0[j] + hh * acc;
+                XT[j] = xn;
+                ej = hh * acce;
+                XE[j] = ej;
+                sc = RK[1] + RK[0] * fmax(fabs(X0[j]), fabs(xn));
+                errn += (ej / sc) * (ej / sc);
+            }}
+            errn = sqrt(errn / {nx});
+        }} else {{
+            for (j = 0; j < {nx}; j++) XT[j] = X0[j] + hh / 6.0 * KA[j];
+        }}
         redo = 0;
-        if (loc == 1 && refine > 0) {{
+        if (adp == 1 && refine == 0) {{
+            amb_real fq = errn > 0.0 ? 0.9 * pow(errn, -0.2) : 10.0;
+            if (errn > 1.0 && !atmin) {{
+                hprop = hh * fmax(fq, 0.2);
+                pick = 1;
+                redo = 1;
+                rejected = 1;
+            }} else {{
+                if (errn > 1.0) nforce += 1.0;
+                hprop = hh * fmin(fmax(fq, 0.2), rejected ? 1.0 : 10.0);
+                rejected = 0;
+                rest = hh;
+            }}
+        }}
+        if (loc == 1 && refine > 0 && !redo) {{
             amb_real z = P[{P_ZA} + wp];
             amb_real xb = XT[0] + z * XT[2], yb = XT[1] + z * XT[3];
             amb_real gt = xb * xb + yb * yb - cb * cb;
@@ -216,7 +294,7 @@ for (ps = 0; ps < npass; ps++) {{
             }} else {{
                 refine = -1;
             }}
-        }} else if (loc == 1 && nsplit < 4) {{
+        }} else if (loc == 1 && nsplit < 4 && !redo) {{
             th = 1.0;
             for (pl = 0; pl < 2; pl++) {{
                 amb_real z = P[{P_ZA} + pl];
@@ -244,13 +322,24 @@ for (ps = 0; ps < npass; ps++) {{
         }}
         if (!redo) {{
             for (j = 0; j < {nx}; j++) X0[j] = XT[j];
+            if (adp == 1) {{
+                amb_real za = P[{P_ZA}], zb = P[{P_ZA} + 1];
+                ea0 += fabs(XE[0] + za * XE[2]);
+                ea1 += fabs(XE[1] + za * XE[3]);
+                ea2 += fabs(XE[0] + zb * XE[2]);
+                ea3 += fabs(XE[1] + zb * XE[3]);
+                tdone += hh;
+                pick = 1;
+            }}
             if (refine == -1) {{
                 refine = 0;
                 MD[wp] = 1.0 - MD[wp];
-                rest = rest - hh;
-                hh = rest;
+                if (adp == 0) {{
+                    rest = rest - hh;
+                    hh = rest;
+                }}
             }} else {{
-                nsd += 1;
+                if (adp == 0 || land) nsd += 1;
                 hh = h;
                 rest = h;
                 nsplit = 0;
@@ -271,18 +360,24 @@ if (npass == 2) {{
         err = fmax(fmax(err, fabs(ex) / 15.0), fabs(ey) / 15.0);
     }}
 }}
+if (adp == 1) err = fmax(err, fmax(fmax(ea0, ea1), fmax(ea2, ea3)));
 {store}
 {xerr} = err;
+{xh} = adp == 1 ? hprop : 0.0;
+{xnf} = nfev;
+{xfo} = nforce;
 if (act == 0) {{
     {zero}
 }}
 """
 
 
-def emit(piece, cw, layout, nx: int, naux: int, consts: dict, two_pi_value: float) -> None:
+def emit(piece, cw, layout, nx: int, naux: int, consts: dict, two_pi_value: float,
+         rk_at: tuple[int, int, int] = (2, 51, 58)) -> None:
     """Write the piece's output and update steps (see the module docstring).
 
-    ``consts``: the block module's ``P_*`` (parameter) and ``X_*`` (state) indices.
+    ``consts``: the block module's ``P_*`` (parameter) and ``X_*`` (state) indices;
+    ``rk_at``: where the adaptive pair's ``a``, ``b``, ``e`` start in the ``rk`` field.
     """
     f = layout.unpack(piece)
     sx0, _ = f["x"]
@@ -312,7 +407,9 @@ def emit(piece, cw, layout, nx: int, naux: int, consts: dict, two_pi_value: floa
     cw.out(out)
     body = _BODY.format(
         tab=tab, nx=nx, act=int(f["active"]), nsub=int(f["nsub"]), chk=int(f["check"]),
-        loc=int(f["locate"]),
+        loc=int(f["locate"]), adp=int(f["method"]), maxsub=int(f["maxsub"]),
+        rktab=cw.table(f["rk"]), rka=rk_at[0], rkb=rk_at[1], rke=rk_at[2],
+        xh=aux[7], xnf=aux[8], xfo=aux[9],
         inputs="\n".join(f"U[{j}] = {cw.i(j)};" for j in range(5)),
         xom=xs[c['X_OM']], twopi=two_pi, dt=cw.lit(cw.dt),
         load="\n    ".join(f"X0[{j}] = {xs[j]};" for j in range(nx)),

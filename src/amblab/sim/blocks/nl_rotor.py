@@ -127,17 +127,37 @@ OUTPUT_UNITS = ("m", "m", "m", "m", "A", "A", "A", "A", "N", "N", "m", "m", "W",
 #: angle, spin speed, 2 race speeds, 4 energies (friction, damping per plane)
 NX = 24
 X_PHI, X_OM, X_RACE, X_EN = 16, 17, 18, 20
-NAUX = 7  # N_a, N_b, delta_a, delta_b, P_fa, P_fb, err
+NAUX = 10  # N_a, N_b, delta_a, delta_b, P_fa, P_fb, err, h proposed, evaluations, forced
 _TWO_PI = 2.0 * math.pi
 _SB = 8  # scratch: [0:5] inputs, then the RK4 buffers of NX each
 _SX0, _SXS, _SKA, _SKD, _SXF = _SB, _SB + NX, _SB + 2 * NX, _SB + 3 * NX, _SB + 4 * NX
 _SXT, _SAUX = _SB + 5 * NX, _SB + 6 * NX
 _SMD = _SAUX + NAUX + 1  # the two planes' contact modes held over a step (locate_contact)
+_SKS = _SMD + 2  # the adaptive pair's 7 stage derivatives, NX each
+_SXE = _SKS + 7 * NX  # its error estimate y5 - y4 of the last step
+#: integration methods (layout field ``method``)
+METHODS = ("rk4", "adaptive")
+# Dormand & Prince (1980) 5(4) pair, Hairer, Norsett & Wanner (1993) Sect. II.5 Table 5.2:
+# a (7 x 7, row = stage), b (5th order, the solution kept: local extrapolation) and
+# e = b - b_hat (the embedded 4th-order solution's difference: the error estimate)
+_DP_A = np.zeros((7, 7))
+_DP_A[1, 0] = 1 / 5
+_DP_A[2, :2] = [3 / 40, 9 / 40]
+_DP_A[3, :3] = [44 / 45, -56 / 15, 32 / 9]
+_DP_A[4, :4] = [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729]
+_DP_A[5, :5] = [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]
+_DP_A[6, :6] = [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]
+_DP_B = _DP_A[6].copy()
+_DP_BHAT = np.array([5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200,
+                     187 / 2100, 1 / 40])
+_DP_E = _DP_B - _DP_BHAT
+_RK_A, _RK_B, _RK_E = 2, 51, 58  # in the ``rk`` field: rtol, atol, a, b, e
 
-LAYOUT = Layout(ints=("active", "nsub", "check", "locate"), floats=("prm",),
-                states=("x", "aux"))
-_ACT, _NSUB, _CHK, _LOC = (LAYOUT.at(k) for k in ("active", "nsub", "check", "locate"))
-_PRM, _SXX, _SAX = LAYOUT.at("prm"), LAYOUT.at("x"), LAYOUT.at("aux")
+LAYOUT = Layout(ints=("active", "nsub", "check", "locate", "method", "maxsub"),
+                floats=("prm", "rk"), states=("x", "aux"))
+_ACT, _NSUB, _CHK, _LOC, _MTH, _MXS = (LAYOUT.at(k) for k in ("active", "nsub", "check",
+                                                             "locate", "method", "maxsub"))
+_PRM, _RK, _SXX, _SAX = LAYOUT.at("prm"), LAYOUT.at("rk"), LAYOUT.at("x"), LAYOUT.at("aux")
 
 _INITIAL = ("xc_m", "yc_m", "beta_rad", "gamma_rad", "vx_m_s", "vy_m_s", "vbeta_rad_s",
             "vgamma_rad_s", "spin0_hz")
@@ -178,8 +198,10 @@ def _check(name: str, p: Mapping) -> np.ndarray:
 
 def add(b, name: str, params: Mapping, u: str | Sequence[str], y: str, substeps: int = 10,
         error_check: bool = True, initial: Mapping | None = None,
-        locate_contact: bool = True) -> None:
-    """Rigid rotor on nonlinear AMBs and backup bearings, RK4 between ticks.
+        locate_contact: bool = True, method: str = "rk4", rtol: float = 1e-6,
+        atol: float = 1e-12, max_substeps: int = 1000) -> None:
+    """Rigid rotor on nonlinear AMBs and backup bearings, RK4 or an adaptive step between
+    ticks.
 
     Parameters
     ----------
@@ -204,8 +226,36 @@ def add(b, name: str, params: Mapping, u: str | Sequence[str], y: str, substeps:
         contact mode held over a step, a step across the clearance redone up to the
         crossing (linear interpolation and one regula falsi step), the mode switched there.
         False: the contact force tested at every RK4 stage (its kink inside steps).
+    method : {"rk4", "adaptive"}
+        ``"rk4"``: ``substeps`` classical RK4 steps per tick (the Richardson estimate with
+        ``error_check``). ``"adaptive"``: the Dormand-Prince 5(4) pair with step-size
+        control (the module docstring), the steps landing on every tick; ``substeps`` and
+        ``error_check`` are not used (its embedded estimate is the error check).
+    rtol, atol : float
+        Adaptive: the tolerances of the error norm, ``sc_i = atol + rtol max(|x_i|,
+        |x_i'|)`` over the 24 states in their SI units (``0 < rtol < 1``, ``atol > 0``).
+    max_substeps : int
+        Adaptive: the smallest step is ``dt / max_substeps`` (a step at it is accepted
+        even above the tolerance and counted; its estimate enters ``err_m``).
     """
     prm = _check(name, params)
+    if method not in METHODS:
+        raise ConfigError(f"nl_rotor {name}.method", method, f"one of {list(METHODS)}")
+    integ = {"method": method, "rtol": 1e-6, "atol": 1e-12, "max_substeps": 1000}
+    if method == "adaptive":
+        for key, val in (("rtol", rtol), ("atol", atol)):
+            ok = isinstance(val, (int, float)) and not isinstance(val, bool) and \
+                math.isfinite(val) and (1e-14 <= val < 1.0 if key == "rtol" else val > 0.0)
+            if not ok:
+                raise ConfigError(f"nl_rotor {name}.{key}", val,
+                                  "a number in [1e-14, 1)" if key == "rtol" else
+                                  "a finite number > 0 (in the states' SI units)")
+        if isinstance(max_substeps, bool) or not isinstance(max_substeps, (int, np.integer)) \
+                or not 1 <= max_substeps <= 1_000_000:
+            raise ConfigError(f"nl_rotor {name}.max_substeps", max_substeps,
+                              "a whole number in [1, 1000000]")
+        integ.update(rtol=float(rtol), atol=float(atol), max_substeps=int(max_substeps))
+        substeps, error_check = 2, False
     n = int(substeps)
     if n != substeps or n < 1 or (error_check and n % 2):
         raise ConfigError(f"nl_rotor {name}.substeps", substeps,
@@ -216,7 +266,7 @@ def add(b, name: str, params: Mapping, u: str | Sequence[str], y: str, substeps:
         raise ConfigError(f"nl_rotor {name}.initial", sorted(bad), f"keys of {_INITIAL}")
     b._add(BlockSpec(BLOCK.kind, name, listify(u), y,
                      {"prm": prm, "nsub": n, "check": bool(error_check),
-                      "locate": bool(locate_contact),
+                      "locate": bool(locate_contact), "integration": integ,
                       "initial": {k: float(init.get(k, 0.0)) for k in _INITIAL}}))
 
 
@@ -257,6 +307,20 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
         state[sx + X_OM] = _TWO_PI * sig[SIG_SPEED]
     npass = 2 if (act == 1 and ipar[q0 + _CHK] == 1) else 1
     loc = ipar[q0 + _LOC] if act == 1 else 0
+    adp = ipar[q0 + _MTH]  # 1: the Dormand-Prince 5(4) pair with step control; 0: RK4
+    pk = p0 + ipar[q0 + _RK]
+    if adp == 1:
+        npass = 1  # the embedded estimate is the error check
+    nstg = 7 if adp == 1 else 4
+    hmin = dt / ipar[q0 + _MXS]
+    hprop = state[sa + 7] if state[sa + 7] > 0.0 else dt
+    nfev = state[sa + 8]
+    nforce = state[sa + 9]
+    ea0 = 0.0  # the tick's embedded estimates of x_a, y_a, x_b, y_b (summed over its steps)
+    ea1 = 0.0
+    ea2 = 0.0
+    ea3 = 0.0
+    errn = 0.0
     m = par[pp + P_M]
     it = par[pp + P_IT]
     ipol = par[pp + P_IP]
@@ -281,7 +345,7 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
     grav = par[pp + P_G] if act == 1 else 0.0
     lgap = par[pp + P_LG]
     for ps in range(npass):
-        ns = nsub if ps == 0 else nsub // 2
+        ns = 1 if adp == 1 else (nsub if ps == 0 else nsub // 2)
         h = dt / ns
         for j in range(NX):
             scratch[_SX0 + j] = state[sx + j]
@@ -297,6 +361,11 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
         gta = 0.0
         gtb = 0.0
         th = 1.0
+        tdone = 0.0       # adaptive: the part of the tick done
+        pick = adp == 1   # adaptive: the next step from the controller
+        land = False      # adaptive: the step tried ends on the tick
+        atmin = False     # adaptive: the step at its floor dt / max_substeps
+        rejected = False  # adaptive: the last step tried was rejected
         while True:
             if fresh and loc == 1:
                 # contact modes held over the step (the force law continued smoothly past
@@ -307,18 +376,38 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
                     ya = scratch[_SX0 + 1] + z * scratch[_SX0 + 3]
                     scratch[_SMD + pl] = 1.0 if xa * xa + ya * ya > cb * cb else 0.0
                 fresh = False
+            if pick:
+                # the controller's step, evened so that the steps land on the tick
+                rem = dt - tdone
+                hq = max(hprop, hmin)
+                atmin = hq <= hmin
+                nq = math.ceil(rem / hq)
+                if nq <= 1:
+                    hh = rem
+                    land = True
+                else:
+                    hh = rem / nq
+                    land = False
+                pick = False
             last = nsd == ns  # the extra pass: the contact quantities at the end state
             for j in range(NX):
                 scratch[_SKA + j] = 0.0
-            for stg in range(4):
+            for stg in range(nstg):
                 if stg == 0:
                     for j in range(NX):
                         scratch[_SXS + j] = scratch[_SX0 + j]
+                elif adp == 1:
+                    for j in range(NX):
+                        acc = 0.0
+                        for i in range(stg):
+                            acc += par[pk + _RK_A + 7 * stg + i] * scratch[_SKS + i * NX + j]
+                        scratch[_SXS + j] = scratch[_SX0 + j] + hh * acc
                 else:
                     cst = 0.5 * hh if stg < 3 else hh
                     for j in range(NX):
                         scratch[_SXS + j] = scratch[_SX0 + j] + cst * scratch[_SKD + j]
                 # ---- derivative of scratch[_SXS:] into scratch[_SKD:] --------------------
+                nfev += 1.0
                 om = scratch[_SXS + X_OM]
                 phi = scratch[_SXS + X_PHI]
                 fxc = 0.0
@@ -451,15 +540,52 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
                 # ---- end of the derivative -----------------------------------------------
                 if last:
                     break
-                wst = 1.0 if (stg == 0 or stg == 3) else 2.0
-                for j in range(NX):
-                    scratch[_SKA + j] += wst * scratch[_SKD + j]
+                if adp == 1:
+                    for j in range(NX):
+                        scratch[_SKS + stg * NX + j] = scratch[_SKD + j]
+                else:
+                    wst = 1.0 if (stg == 0 or stg == 3) else 2.0
+                    for j in range(NX):
+                        scratch[_SKA + j] += wst * scratch[_SKD + j]
             if last:
                 break
-            for j in range(NX):
-                scratch[_SXT + j] = scratch[_SX0 + j] + hh / 6.0 * scratch[_SKA + j]
+            if adp == 1:
+                # the 5th-order solution and the embedded difference; the error's norm
+                # Hairer, Norsett & Wanner (1993) II.4 Eq. (4.11) (sc from rtol, atol)
+                errn = 0.0
+                for j in range(NX):
+                    acc = 0.0
+                    acce = 0.0
+                    for i in range(7):
+                        acc += par[pk + _RK_B + i] * scratch[_SKS + i * NX + j]
+                        acce += par[pk + _RK_E + i] * scratch[_SKS + i * NX + j]
+                    xn = scratch[_SX0 + j] + hh * acc
+                    scratch[_SXT + j] = xn
+                    ej = hh * acce
+                    scratch[_SXE + j] = ej
+                    sc = par[pk + 1] + par[pk] * max(abs(scratch[_SX0 + j]), abs(xn))
+                    errn += (ej / sc) * (ej / sc)
+                errn = math.sqrt(errn / NX)
+            else:
+                for j in range(NX):
+                    scratch[_SXT + j] = scratch[_SX0 + j] + hh / 6.0 * scratch[_SKA + j]
             redo = False
-            if loc == 1 and refine > 0:
+            if adp == 1 and refine == 0:
+                # step control, Hairer, Norsett & Wanner (1993) II.4 Eq. (4.13): h (0.9
+                # (1/err)^(1/5)) within [0.2, 10] h (at most h right after a rejection)
+                fq = 0.9 * math.pow(errn, -0.2) if errn > 0.0 else 10.0
+                if errn > 1.0 and not atmin:
+                    hprop = hh * max(fq, 0.2)
+                    pick = True
+                    redo = True
+                    rejected = True
+                else:
+                    if errn > 1.0:
+                        nforce += 1.0  # accepted at the floor above the tolerance
+                    hprop = hh * min(max(fq, 0.2), 1.0 if rejected else 10.0)
+                    rejected = False
+                    rest = hh
+            if loc == 1 and refine > 0 and not redo:
                 # locating a crossing of plane wp: regula falsi on r^2 - c_b^2 over the part
                 z = par[pp + P_ZA + wp]
                 xb = scratch[_SXT + 0] + z * scratch[_SXT + 2]
@@ -478,7 +604,7 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
                     redo = True
                 else:
                     refine = -1  # accept this partial step: the crossing
-            elif loc == 1 and nsplit < 4:
+            elif loc == 1 and nsplit < 4 and not redo:
                 # a plane whose end state is across the clearance from its held mode: the
                 # step is redone up to the crossing (first guess: linear interpolation)
                 th = 1.0
@@ -507,14 +633,25 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
             if not redo:
                 for j in range(NX):
                     scratch[_SX0 + j] = scratch[_SXT + j]
+                if adp == 1:
+                    za = par[pp + P_ZA]
+                    zb = par[pp + P_ZA + 1]
+                    ea0 += abs(scratch[_SXE + 0] + za * scratch[_SXE + 2])
+                    ea1 += abs(scratch[_SXE + 1] + za * scratch[_SXE + 3])
+                    ea2 += abs(scratch[_SXE + 0] + zb * scratch[_SXE + 2])
+                    ea3 += abs(scratch[_SXE + 1] + zb * scratch[_SXE + 3])
+                    tdone += hh
+                    pick = True
                 if refine == -1:
                     # the crossing: plane wp changes mode, the rest of the substep follows
                     refine = 0
                     scratch[_SMD + wp] = 1.0 - scratch[_SMD + wp]
-                    rest = rest - hh
-                    hh = rest
+                    if adp == 0:
+                        rest = rest - hh
+                        hh = rest
                 else:
-                    nsd += 1
+                    if adp == 0 or land:
+                        nsd += 1
                     hh = h
                     rest = h
                     nsplit = 0
@@ -532,11 +669,16 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
             ey = (scratch[_SXF + 1] - scratch[_SX0 + 1]) + z * (scratch[_SXF + 3] -
                                                                 scratch[_SX0 + 3])
             err = max(err, abs(ex) / 15.0, abs(ey) / 15.0)
+    if adp == 1:
+        err = max(err, max(max(ea0, ea1), max(ea2, ea3)))
     for j in range(NX):
         state[sx + j] = scratch[_SXF + j]
     for j in range(6):
         state[sa + j] = scratch[_SAUX + j]
     state[sa + 6] = err
+    state[sa + 7] = hprop if adp == 1 else 0.0
+    state[sa + 8] = nfev
+    state[sa + 9] = nforce
     if act == 0:
         for j in range(X_PHI, NX):
             state[sx + j] = 0.0
@@ -606,7 +748,7 @@ class _NlRotor(Block):
         self._need(spec, in_widths, 5)
 
     def scratch_size(self, piece):
-        return _SMD + 2
+        return _SXE + NX
 
     def lower(self, spec, in_idx, out_idx, dt):
         d = spec.data
@@ -614,9 +756,14 @@ class _NlRotor(Block):
         x = np.zeros(NX)
         x[:8] = [ini[k] for k in _INITIAL[:8]]
         x[X_OM] = _TWO_PI * ini["spin0_hz"]
+        ig = d.get("integration", {"method": "rk4", "rtol": 1e-6, "atol": 1e-12,
+                                   "max_substeps": 1000})
+        rk = np.concatenate([[ig["rtol"], ig["atol"]], _DP_A.ravel(), _DP_B, _DP_E])
         par, ipar, st0 = LAYOUT.pack(active=1, nsub=d["nsub"], check=int(d["check"]),
-                                     locate=int(d.get("locate", True)), prm=d["prm"], x=x,
-                                     aux=np.zeros(NAUX))
+                                     locate=int(d.get("locate", True)),
+                                     method=METHODS.index(ig["method"]),
+                                     maxsub=int(ig["max_substeps"]), prm=d["prm"], rk=rk,
+                                     x=x, aux=np.zeros(NAUX))
         yield Piece(self.kind, False, in_idx, out_idx, par, ipar, st0)
 
     def statespace(self, spec, ctx):
@@ -632,7 +779,7 @@ class _NlRotor(Block):
 
         consts = {k: v for k, v in globals().items() if k.startswith(("P_", "X_"))
                   and isinstance(v, int)}
-        emit(piece, cw, LAYOUT, NX, NAUX, consts, _TWO_PI)
+        emit(piece, cw, LAYOUT, NX, NAUX, consts, _TWO_PI, (_RK_A, _RK_B, _RK_E))
 
 
 BLOCK = _NlRotor()
