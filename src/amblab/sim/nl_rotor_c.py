@@ -17,7 +17,7 @@ const int act = {act};
 const int nsub = {nsub};
 const int adp = {adp};
 int j, ps, stg, pl, ax, last, npass, ns, powered, freesp, nsd, redo, loc, fresh, nsplit;
-int refine, wp, nstg, pick, land, atmin, rejected;
+int refine, wp, nstg, pick, land, atmin, rejected, side;
 amb_real h, hh, rest, ta, tb, gta, gtb, th;
 amb_real hmin, hprop, nfev, nforce, ea0, ea1, ea2, ea3, errn, tdone;
 amb_real m, it, ipol, kmag, g0, ib, fsat, coil_l, coil_r, ka, vmax, cb, kc, dc;
@@ -68,6 +68,7 @@ for (ps = 0; ps < npass; ps++) {{
     land = 0;
     atmin = 0;
     rejected = 0;
+    side = 0;
     for (;;) {{
         if (fresh && loc == 1) {{
             for (pl = 0; pl < 2; pl++) {{
@@ -282,11 +283,16 @@ for (ps = 0; ps < npass; ps++) {{
             if ((gt > 0.0) == (gta > 0.0)) {{
                 ta = th;
                 gta = gt;
+                if (adp == 1 && side == 1) gtb = 0.5 * gtb;
+                side = 1;
             }} else {{
                 tb = th;
                 gtb = gt;
+                if (adp == 1 && side == 2) gta = 0.5 * gta;
+                side = 2;
             }}
             refine -= 1;
+            if (adp == 1 && fabs(gt) <= 1e-12 * cb * cb) refine = 0;
             if (refine > 0 && gta != gtb) {{
                 th = ta + (tb - ta) * gta / (gta - gtb);
                 hh = th * rest;
@@ -315,7 +321,8 @@ for (ps = 0; ps < npass; ps++) {{
                 nsplit += 1;
                 ta = 0.0;
                 tb = 1.0;
-                refine = 2;
+                refine = adp == 1 ? 16 : 2;
+                side = 0;
                 hh = th * rest;
                 redo = 1;
             }}

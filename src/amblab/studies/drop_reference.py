@@ -23,9 +23,11 @@ from collections.abc import Mapping
 import numpy as np
 
 from ..sim import LoopBuilder, simulate
-from ..sim.blocks.nl_rotor import NX, X_OM, X_PHI, X_RACE
+from ..sim import initial_state as sim_initial_state
+from ..sim.blocks.nl_rotor import AUX_NFEV, NX, X_OM, X_PHI, X_RACE
 
-__all__ = ["rotor_rhs", "adaptive_drop", "kernel_drop", "initial_state"]
+__all__ = ["rotor_rhs", "adaptive_drop", "kernel_drop", "initial_state",
+           "integration_counts"]
 
 
 def initial_state(p: Mapping, spin_hz: float) -> np.ndarray:
@@ -130,8 +132,10 @@ def _plane_xy(p: Mapping, x: np.ndarray) -> np.ndarray:
 
 def adaptive_drop(p: Mapping, spin_hz: float, t_end_s: float, dt_s: float, *,
                   method: str = "RK45", rtol: float = 1e-8, atol: float = 1e-13,
-                  locate: bool = True) -> dict:
-    """The unpowered drop by ``solve_ivp`` with contact events (see the module docstring).
+                  locate: bool = True, x0: np.ndarray | None = None) -> dict:
+    """The unpowered drop by ``solve_ivp`` with contact events (see the module docstring),
+    from ``x0`` (the 24 states of :mod:`amblab.sim.blocks.nl_rotor`; default
+    :func:`initial_state`).
 
     Returns
     -------
@@ -153,9 +157,10 @@ def adaptive_drop(p: Mapping, spin_hz: float, t_end_s: float, dt_s: float, *,
 
     n = int(round(t_end_s / dt_s))
     t_eval = np.arange(n) * dt_s
-    x, t0 = initial_state(p, spin_hz), 0.0
-    dirs = [1.0, 1.0]   # the rotor starts inside its clearance: the next crossing is an onset
-    modes = [False, False]
+    x, t0 = (initial_state(p, spin_hz) if x0 is None else np.array(x0, float)), 0.0
+    # each plane's mode from the start (inside its clearance: the next crossing is an onset)
+    modes = [bool((x[0] + z * x[2]) ** 2 + (x[1] + z * x[3]) ** 2 > cb2) for z in (za, zb)]
+    dirs = [-1.0 if md else 1.0 for md in modes]
     out = np.empty((n, NX))
     k, nfev, located = 0, 0, 0
     w0 = time.perf_counter()
@@ -175,35 +180,49 @@ def adaptive_drop(p: Mapping, spin_hz: float, t_end_s: float, dt_s: float, *,
                 raise RuntimeError(f"solve_ivp failed at t = {t1} s: {sol.message}")
             break
         located += 1
-        for j in (0, 1):   # the plane whose contact began or ended: its next crossing
-            if len(sol.t_events[j]):
-                dirs[j] = -dirs[j]
-                modes[j] = not modes[j]
         x, t0 = sol.y[:, -1].copy(), t1
+        for j, z in enumerate((za, zb)):
+            if len(sol.t_events[j]):   # the plane whose contact began or ended
+                modes[j] = not modes[j]
+            else:
+                # a plane at its clearance at the same instant (a symmetric rotor: both
+                # planes cross together; the solver may report one): its mode from the
+                # direction it moves, so that no zero-length segment follows
+                px, py = x[0] + z * x[2], x[1] + z * x[3]
+                if abs(px * px + py * py - cb2) <= 1e-6 * cb2:
+                    modes[j] = px * (x[4] + z * x[6]) + py * (x[5] + z * x[7]) > 0
+            dirs[j] = -1.0 if modes[j] else 1.0
     return {"t_s": t_eval, "planes_m": _plane_xy(p, out), "nfev": nfev,
             "wall_s": time.perf_counter() - w0, "events": located}
 
 
 def kernel_drop(p: Mapping, spin_hz: float, t_end_s: float, dt_s: float, *,
                 substeps: int = 10, locate: bool = True, error_check: bool = False,
-                repeats: int = 1) -> dict:
-    """The same drop on the engine: the ``nl_rotor`` block alone, power off, RK4 substeps.
+                repeats: int = 1, method: str = "rk4", rtol: float = 1e-6,
+                atol: float = 1e-12, max_substeps: int = 1000,
+                initial: Mapping | None = None) -> dict:
+    """The same drop on the engine: the ``nl_rotor`` block alone, power off, RK4 substeps
+    (``method = "rk4"``) or the adaptive Dormand-Prince 5(4) step (``"adaptive"`` with
+    ``rtol``, ``atol``, ``max_substeps``; see :func:`amblab.sim.blocks.nl_rotor.add`).
 
     Returns
     -------
     dict
         ``t_s``, ``planes_m`` (n, 4), ``outputs`` (n, 20: the block's
         :data:`~amblab.sim.blocks.nl_rotor.OUTPUTS`), ``err_m`` (the block's running estimate, with
-        ``error_check``), ``wall_s`` (the simulation, compiled kernel; the best of
-        ``repeats``), ``nfev`` (4 per substep, 6 with the error check's pass; without the
-        location's redone parts).
+        ``error_check``), ``wall_s``, ``cpu_s`` (the simulation, compiled kernel, wall
+        and process time; the best of ``repeats``), ``nfev`` (the block's count of right-hand-side evaluations: every
+        stage, the error check's pass, the location's redone parts, the adaptive step's
+        rejected steps and the end-of-tick evaluation), ``forced`` (adaptive: steps
+        accepted at ``dt / max_substeps`` above the tolerance).
     """
     b = LoopBuilder(dt_s)
     b.signal("i_cmd", 4)
     b.signal("power", 1)
     b.nl_rotor("rotor", p, u=["i_cmd", "power"], y="y", substeps=substeps,
-               error_check=error_check, initial={"spin0_hz": spin_hz},
-               locate_contact=locate)
+               error_check=error_check, initial={"spin0_hz": spin_hz, **(initial or {})},
+               locate_contact=locate, method=method, rtol=rtol, atol=atol,
+               max_substeps=max_substeps)
     prog = b.build()
     n = int(round(t_end_s / dt_s))
     t = np.arange(n) * dt_s
@@ -211,10 +230,22 @@ def kernel_drop(p: Mapping, spin_hz: float, t_end_s: float, dt_s: float, *,
     kw = dict(exo=exo, speed_hz=spin_hz, theta_rad=2 * np.pi * spin_hz * t, record=["y"])
     simulate(prog, 2, **{**kw, "exo": {k: v[:2] for k, v in exo.items()},
                          "theta_rad": kw["theta_rad"][:2]})   # compiled before the clock
-    wall = np.inf
+    wall = cpu = np.inf
     for _ in range(max(1, repeats)):
-        w0 = time.perf_counter()
-        y = simulate(prog, n, **kw)["y"]
+        st = sim_initial_state(prog)
+        w0, c0 = time.perf_counter(), time.process_time()
+        y = simulate(prog, n, state=st, **kw)["y"]
         wall = min(wall, time.perf_counter() - w0)
+        cpu = min(cpu, time.process_time() - c0)
+    counts = integration_counts(prog, st, "rotor")
     return {"t_s": t, "planes_m": y[:, 0:4], "err_m": float(np.max(y[:, 19])),
-            "wall_s": wall, "nfev": (6 if error_check else 4) * substeps * n, "outputs": y}
+            "wall_s": wall, "cpu_s": cpu, "outputs": y, **counts}
+
+
+def integration_counts(prog, st, name: str) -> dict:
+    """``nfev`` (right-hand-side evaluations) and ``forced`` (adaptive steps accepted at the
+    floor above the tolerance) counted by the ``nl_rotor`` block ``name`` in the state
+    ``st`` (:class:`~amblab.sim.simulate.SimState`) of a run of ``prog``."""
+    a = prog.state_slices[name][0][0]
+    return {"nfev": float(st.state[a + NX + AUX_NFEV]),
+            "forced": int(st.state[a + NX + AUX_NFEV + 1])}

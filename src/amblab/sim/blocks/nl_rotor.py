@@ -101,7 +101,7 @@ from ...errors import ConfigError
 from ..signals import SIG_SPEED
 from ._base import Block, BlockSpec, Layout, Piece, listify
 
-__all__ = ["BLOCK", "OUTPUTS", "PARAMS", "add", "linear_model"]
+__all__ = ["AUX_NFEV", "BLOCK", "METHODS", "OUTPUTS", "PARAMS", "add", "linear_model"]
 
 #: parameter names (SI units), in storage order
 PARAMS = ("m_kg", "it_kg_m2", "ip_kg_m2", "g_m_s2", "z_a_m", "z_b_m", "k_mag_n_m2_a2",
@@ -128,6 +128,7 @@ OUTPUT_UNITS = ("m", "m", "m", "m", "A", "A", "A", "A", "N", "N", "m", "m", "W",
 NX = 24
 X_PHI, X_OM, X_RACE, X_EN = 16, 17, 18, 20
 NAUX = 10  # N_a, N_b, delta_a, delta_b, P_fa, P_fb, err, h proposed, evaluations, forced
+AUX_NFEV = 8  # in aux: the running count of right-hand-side evaluations, then forced steps
 _TWO_PI = 2.0 * math.pi
 _SB = 8  # scratch: [0:5] inputs, then the RK4 buffers of NX each
 _SX0, _SXS, _SKA, _SKD, _SXF = _SB, _SB + NX, _SB + 2 * NX, _SB + 3 * NX, _SB + 4 * NX
@@ -366,6 +367,7 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
         land = False      # adaptive: the step tried ends on the tick
         atmin = False     # adaptive: the step at its floor dt / max_substeps
         rejected = False  # adaptive: the last step tried was rejected
+        side = 0          # the end of the bracket replaced last (Illinois, adaptive)
         while True:
             if fresh and loc == 1:
                 # contact modes held over the step (the force law continued smoothly past
@@ -594,10 +596,18 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
                 if (gt > 0.0) == (gta > 0.0):
                     ta = th
                     gta = gt
+                    if adp == 1 and side == 1:
+                        gtb = 0.5 * gtb  # Illinois: the end kept twice, its value halved
+                    side = 1
                 else:
                     tb = th
                     gtb = gt
+                    if adp == 1 and side == 2:
+                        gta = 0.5 * gta
+                    side = 2
                 refine -= 1
+                if adp == 1 and abs(gt) <= 1e-12 * cb * cb:
+                    refine = 0  # adaptive: located to 1e-12 of c_b^2 (its long steps)
                 if refine > 0 and gta != gtb:
                     th = ta + (tb - ta) * gta / (gta - gtb)
                     hh = th * rest
@@ -627,7 +637,8 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
                     nsplit += 1
                     ta = 0.0
                     tb = 1.0
-                    refine = 2
+                    refine = 16 if adp == 1 else 2
+                    side = 0
                     hh = th * rest
                     redo = True
             if not redo:
