@@ -14,7 +14,8 @@ quantity against its analytic value (relative; the whirl's includes the contact'
 deformation, 0.25 % of the frequency, not an integration error); ``estimate``, the
 block's ``err_m`` (the run's largest); ``f/tick``, right-hand-side evaluations per tick
 counted by the block; ``cpu s/s``, the kernel's process time per simulated second of the
-case continued to ``--cost-s`` (best of ``--repeats``; the machine's load moves it). RK4 runs without its Richardson check (``error_check`` costs half again).
+case continued to ``--cost-s`` (best of ``--repeats``; the machine's load moves it). RK4
+runs without its Richardson check (``error_check`` costs half again).
 Run: ``python benchmarks/drop_integration.py [--json] [--cases drop,whirl]``.
 """
 

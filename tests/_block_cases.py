@@ -283,7 +283,7 @@ def slew():
     return b, {"u": _noise(21, 2)}, 0.0, 0.0
 
 
-def _nl_rotor(inductance_gap: bool):
+def _nl_rotor(inductance_gap: bool, **integration):
     from amblab.plants.drop import Actuator, BackupBearing, DropRotor
 
     rot = DropRotor(m_kg=2.0, it_kg_m2=0.01, ip_kg_m2=0.005, z_a_m=0.1, z_b_m=-0.12,
@@ -295,7 +295,7 @@ def _nl_rotor(inductance_gap: bool):
                     unbalance_kg_m=(1e-5, 1e-5), unbalance_b_phase_rad=1.0)
     b = LoopBuilder(DT)
     b.signal("u", 5)
-    b.nl_rotor("R", rot.params(), u="u", y="y", substeps=4)
+    b.nl_rotor("R", rot.params(), u="u", y="y", substeps=4, **integration)
     u = np.hstack([0.2 * _noise(22, 4), (np.arange(N) < N // 2)[:, None].astype(float)])
     return b, {"u": u}, 20.0, 0.0
 
@@ -311,6 +311,12 @@ def nl_rotor_gap():
     return _nl_rotor(True)
 
 
+def nl_rotor_adaptive():
+    """The same rotor integrated by the adaptive Dormand-Prince 5(4) step (a floor of
+    dt / 50 low enough that steps are rejected and forced there too)."""
+    return _nl_rotor(False, method="adaptive", rtol=1e-7, atol=1e-13, max_substeps=50)
+
+
 CASES = {"plant": plant, "plant_speed_grid": plant_speed_grid, "plant_sparse": plant_sparse,
          "lti": lti, "lti_sparse": lti_sparse, "sched_sparse": sched_sparse,
          "sched_gain": sched_gain, "sum": sum_,
@@ -321,7 +327,7 @@ CASES = {"plant": plant, "plant_speed_grid": plant_speed_grid, "plant_sparse": p
          "angle_rc_mean": angle_rc_mean,
          "saturation": saturation, "touchdown": touchdown, "divergence": divergence,
          "quantize": quantize, "slew": slew, "nl_rotor": nl_rotor,
-         "nl_rotor_gap": nl_rotor_gap}
+         "nl_rotor_gap": nl_rotor_gap, "nl_rotor_adaptive": nl_rotor_adaptive}
 
 
 def kind_of(case: str) -> str:

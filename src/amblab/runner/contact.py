@@ -62,6 +62,7 @@ class ContactPlan:
     disturbances: list
     exo: dict = field(default_factory=dict)   # name -> (width, fn(t_s) -> (n, width))
     substeps: int = 10
+    integration: dict = field(default_factory=dict)  # [integration] (method, tolerances)
 
     def channels(self) -> dict:
         """Drop signal -> (channel names, units)."""
@@ -122,7 +123,8 @@ def contact_plan(scn, plant) -> ContactPlan:
     def i_ff(t):
         return np.broadcast_to(w, (len(t), 4)).copy()
 
-    return ContactPlan(model, keep, {"power": (1, power), "i_ff": (4, i_ff)}, scn.substeps)
+    return ContactPlan(model, keep, {"power": (1, power), "i_ff": (4, i_ff)}, scn.substeps,
+                       dict(scn.integration))
 
 
 def controller_off_s(events) -> float:
@@ -143,9 +145,12 @@ def add_contact_plant(b, plan: ContactPlan, u_sig: str, events, spin0_hz: float)
         b.specs[-1].name = FAULT_GATE + "i_cmd"
     else:
         b.sum("i_cmd", [("i_tot", 1.0)])
+    ig = plan.integration or {"method": "rk4"}
+    tol = ({k: ig[k] for k in ("rtol", "atol", "max_substeps")} if ig["method"] == "adaptive"
+           else {})
     b.nl_rotor("rotor", m.rotor.params(), u=["i_cmd", "power"], y="rotor",
                substeps=plan.substeps, error_check=True,
-               initial={"spin0_hz": float(spin0_hz)})
+               initial={"spin0_hz": float(spin0_hz)}, method=ig["method"], **tol)
     b.gain("sensors", m.outputs_from_rotor, u="rotor[0:8]", y="y_p")
     for name, (a, c, _) in DROP_SIGNALS.items():
         b.sum(name, [(f"rotor[{a}:{c}]", 1.0)])

@@ -729,7 +729,8 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     record = _record_names(scn, loop)
     meta["limits"] = loop.limits
     if loop.contact is not None:  # the nonlinear rotor's parameters, what was assumed
-        meta["contact"] = {**loop.contact.model.describe(), "substeps": loop.contact.substeps}
+        meta["contact"] = {**loop.contact.model.describe(), "substeps": loop.contact.substeps,
+                           "integration": dict(loop.contact.integration)}
     chans, units = _channels(record, loop)
     if not scn.recording.trivial:
         meta["record_every"] = scn.recording.every

@@ -25,6 +25,7 @@ from ..plugins import plugin_table
 from ..stabilizers.from_table import stabilizer_table
 from .contact import contact_tables
 from .events import Event, events_from_dicts
+from .integration import DEFAULT_INTEGRATION, integration_table
 from .limits import Limits, limits_from_dict
 from .measurement import Measurement, measurement_from_dict
 from .recording import RecordSpec, check_analysis_windows, record_spec_from_table
@@ -56,12 +57,12 @@ MAX_PLUGINS = 32
 
 _TOP_KEYS = ("meta", "simulation", "plant", "stabilizer", "speed", "disturbance", "analysis",
              "plugin", "variant", "checks", "controller", "design_plant", "measurement",
-             "sweep", "limits", "event", "actuator", "backup_bearing")
+             "sweep", "limits", "event", "actuator", "backup_bearing", "integration")
 
 #: top-level keys a ``[[variant]]`` may replace (wholesale) for a side-by-side run
 VARIANT_KEYS = ("plant", "stabilizer", "speed", "disturbance", "plugin", "simulation",
                 "controller", "design_plant", "measurement", "limits", "event", "actuator",
-                "backup_bearing")
+                "backup_bearing", "integration")
 
 
 @dataclass
@@ -157,6 +158,10 @@ class Scenario:
     substeps : int
         ``[simulation] substeps``: RK4 substeps per tick of the nonlinear rotor (default 10,
         even: the error estimate integrates the tick again with half as many).
+    integration : dict
+        ``[integration]``: the nonlinear rotor's method between ticks, ``"rk4"`` (with
+        ``substeps``) or ``"adaptive"`` (``rtol``, ``atol``, ``max_substeps``)
+        (:mod:`amblab.scenario.integration`).
     """
 
     name: str
@@ -193,6 +198,7 @@ class Scenario:
     unbalance_response: UnbalanceSpec | None = None
     events: list[Event] = field(default_factory=list)
     substeps: int = 10
+    integration: dict = field(default_factory=lambda: dict(DEFAULT_INTEGRATION))
     actuator: dict = field(default_factory=dict)
     backup_bearing: dict = field(default_factory=dict)
 
@@ -367,8 +373,9 @@ def _set_models_and_limits(scn: Scenario, d: Mapping, sim: _Simulation, max_zone
 
 
 def _set_contact(scn: Scenario, d: Mapping, table: Mapping, duration_s: float) -> None:
-    """``[[event]]``, ``[actuator]``, ``[backup_bearing]`` and ``[simulation] substeps``
-    (issue 25: :mod:`.events`, :mod:`.contact`)."""
+    """``[[event]]``, ``[actuator]``, ``[backup_bearing]``, ``[integration]`` and
+    ``[simulation] substeps`` (issue 25: :mod:`.events`, :mod:`.contact`,
+    :mod:`.integration`)."""
     scn.events = events_from_dicts(d.get("event", []), duration_s=duration_s,
                                    channels=_ANY_NAME)
     for i, ev in enumerate(scn.events):
@@ -378,11 +385,8 @@ def _set_contact(scn: Scenario, d: Mapping, table: Mapping, duration_s: float) -
                                 "[limits] touchdown = 'contact' (the nonlinear actuator, "
                                 "whose coil currents decay through L / R)")
     scn.actuator, scn.backup_bearing = contact_tables(d, scn.limits.touchdown)
-    scn.substeps = int(validate.table_number(table, "substeps", "simulation", 10, lo=2,
-                                             hi=1000, integer=True, error=ScenarioError))
-    if scn.substeps % 2:
-        raise ScenarioError("simulation.substeps", scn.substeps,
-                            "an even number (the error estimate takes half as many)")
+    scn.integration = integration_table(d, scn.limits.touchdown, table)
+    scn.substeps = scn.integration["substeps"]
 
 
 def _set_runs_and_analysis(scn: Scenario, d: Mapping, ana: Mapping, text: str,

@@ -211,10 +211,11 @@ def kernel_drop(p: Mapping, spin_hz: float, t_end_s: float, dt_s: float, *,
         ``t_s``, ``planes_m`` (n, 4), ``outputs`` (n, 20: the block's
         :data:`~amblab.sim.blocks.nl_rotor.OUTPUTS`), ``err_m`` (the block's running estimate, with
         ``error_check``), ``wall_s``, ``cpu_s`` (the simulation, compiled kernel, wall
-        and process time; the best of ``repeats``), ``nfev`` (the block's count of right-hand-side evaluations: every
-        stage, the error check's pass, the location's redone parts, the adaptive step's
-        rejected steps and the end-of-tick evaluation), ``forced`` (adaptive: steps
-        accepted at ``dt / max_substeps`` above the tolerance).
+        and process time; the best of ``repeats``), ``nfev`` (the block's count of
+        right-hand-side evaluations: every stage, the error check's pass, the location's
+        redone parts, the adaptive step's rejected steps and the end-of-tick evaluation),
+        ``forced`` (adaptive: steps accepted at ``dt / max_substeps`` above the
+        tolerance).
     """
     b = LoopBuilder(dt_s)
     b.signal("i_cmd", 4)

@@ -19,7 +19,8 @@ from ..analysis.drop import CHECKS, plane_report
 from ..analysis.tables import TABLE_FIGURES, TABLE_TEXT, TABLES
 from ..plots.drop import SIZES, contact_figure, orbit_figure, whirl_figure
 
-__all__ = ["drop_table", "drop_jobs", "drop_signals", "format_drop", "WINDOW_S"]
+__all__ = ["drop_table", "drop_jobs", "drop_signals", "format_drop", "integration_text",
+           "WINDOW_S"]
 
 #: whirl analysis window [s]
 WINDOW_S = 20e-3
@@ -59,6 +60,20 @@ def _tracks(results, sig: dict, c: dict) -> dict:
     return out
 
 
+def integration_text(contact: dict) -> str:
+    """What integrated the nonlinear rotor, from a run's ``meta["contact"]``."""
+    ig = contact.get("integration") or {"method": "rk4"}
+    if ig.get("method") == "adaptive":
+        return (f"Dormand-Prince 5(4) with step-size control (rtol {ig['rtol']:g}, atol "
+                f"{ig['atol']:g}, smallest step dt / {ig['max_substeps']}), the steps landing "
+                "on every tick, inputs held over the tick, contact onsets and ends located; "
+                "error estimate: the embedded |y5 - y4| of the plane displacements summed "
+                "over a tick's steps (local, per tick; a running maximum)")
+    return (f"classical RK4, {contact['substeps']} substeps per tick, inputs held over the "
+            "tick, contact onsets and ends located; error estimate |x_h - x_2h| / 15 of the "
+            "plane displacements (local, per tick; a running maximum)")
+
+
 def drop_table(results) -> dict:
     """The drop report of a contact run (JSON-able; see the module docstring)."""
     c = results.meta.get("contact")
@@ -75,9 +90,7 @@ def drop_table(results) -> dict:
         "events": results.meta.get("limits", {}).get("events", []),
         "t_first_fault_s": t_trip if math.isfinite(t_trip) else None,
         "max_error_estimate_m": float(np.max(sig["err_m"])),
-        "integration": f"classical RK4, {c['substeps']} substeps per tick, inputs held over "
-                       "the tick; error estimate |x_h - x_2h| / 15 of the plane "
-                       "displacements (local, per tick; a running maximum)",
+        "integration": integration_text(c),
         "certificate_covers": "the linearized loop before the faults (nl_rotor about the "
                               "centred rotor at bias; no contact, saturation or power loss)",
         "spin_hz": {"first": float(sig["spin_hz"][0]), "last": float(sig["spin_hz"][-1])},
