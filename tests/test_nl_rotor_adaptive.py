@@ -172,22 +172,22 @@ def test_an_integration_table_without_contact_is_refused():
     assert exc.value.field == "integration" and "touchdown" in str(exc.value)
 
 
-def test_the_scenario_runs_adaptive_and_agrees_with_rk4_through_the_first_impact(
-        example_run):
+def test_the_scenario_runs_adaptive_and_agrees_with_rk4_through_the_first_impact():
     """rotor-drop to 0.12 s (power lost at 0.1 s, first contact near 0.1064 s) with
-    [integration] method = "adaptive": the plane displacements equal the built-in RK4 run's
-    (10 substeps, a second method) to 1e-7 m (0.05 % of the clearance) before the bounces
+    [integration] method = "adaptive": the plane displacements equal the default RK4 run's
+    (10 substeps, a second method) to 1e-9 m (5e-6 of the clearance) before the bounces
     diverge (a drop is chaotic), and the run says how it was integrated."""
-    _, base = example_run("rotor-drop")
+    base = amblab.run(_drop(None, duration_s=0.12))
+    assert base.meta["contact"]["integration"]["method"] == "rk4"
     res = amblab.run(_drop({"method": "adaptive", "rtol": 1e-8, "atol": 1e-14},
                            duration_s=0.12))
     ig = res.meta["contact"]["integration"]
     assert ig["method"] == "adaptive" and ig["rtol"] == 1e-8
     ya = np.asarray(res.signals["plane_displacement"])
-    yb = np.asarray(base.signals["plane_displacement"])[:len(ya)]
+    yb = np.asarray(base.signals["plane_displacement"])
     n = np.asarray(res.signals["contact_force"])
     assert np.any(n > 0)                                   # the first impact is in it
-    assert np.max(np.abs(ya - yb)) < 1e-7
+    assert np.max(np.abs(ya - yb)) < 1e-9       # measured 7.1e-12 m
     table = drop_table(res)
     assert "Dormand-Prince 5(4)" in table["integration"]
     assert 0 < table["max_error_estimate_m"] < 1e-8

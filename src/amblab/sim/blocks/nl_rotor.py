@@ -1,5 +1,5 @@
 """``nl_rotor``: a rigid rotor on nonlinear AMB actuators and backup bearings, integrated
-between ticks by fixed-step RK4 (issue 25).
+between ticks by fixed-step RK4 or an adaptive Dormand-Prince 5(4) step (issue 25).
 
 The first *nonlinear continuous* block kind: where ``plant`` advances a linear plant by its
 exact ZOH matrices, this block integrates its equations of motion over each tick with
@@ -15,6 +15,26 @@ an adaptive DOP853 / RK45 with located events, ``amblab.studies.drop_reference``
 ``error_check`` every tick is also integrated with ``nsub / 2`` substeps from the same
 state; the Richardson estimate ``|x_h - x_2h| / 15`` of the plane displacements' local error
 is kept as a running maximum (output ``err_m``).
+
+``method = "adaptive"`` (layout field ``method`` 1) integrates the tick instead by the
+Dormand & Prince (1980) 5(4) pair (Hairer, Norsett & Wanner (1993), *Solving Ordinary
+Differential Equations I*, Sect. II.5 Table 5.2; the 5th-order solution kept, local
+extrapolation) with the step-size control of Sect. II.4: the error norm Eq. (4.11)
+``err = sqrt(mean((y5 - y4)_i / sc_i)^2)``, ``sc_i = atol + rtol max(|x0_i|, |x1_i|)`` over
+the 24 states in SI units, a step accepted when ``err <= 1``, the next one Eq. (4.13) ``h
+min(10, max(0.2, 0.9 err^(-1/5)))`` (at most ``h`` right after a rejection). The steps land
+on every tick: the remaining part of the tick is split into ``ceil(rest / h)`` equal steps
+(the inputs, held over the tick, do not jump inside a step); the proposed step is carried to
+the next tick (state ``aux``). The smallest step is ``dt / max_substeps``: a step there is
+accepted even above the tolerance and counted (``aux``). Contact onsets and ends are located
+as for RK4 (the accepted step redone up to the crossing, the modes held over a step) but to
+``|r^2 - c_b^2| <= 1e-12 c_b^2`` by the Illinois variant of regula falsi (up to 16 partial
+steps: the adaptive steps are long, up to a tick in free flight, and the located time sets
+the force's switch); the steps after a crossing are error-controlled again. Its estimate
+``err_m`` is the embedded ``|y5 - y4|`` of the plane displacements summed over a tick's
+steps (an estimate of the 4th-order solution's error, so pessimistic for the 5th-order one
+kept), the run's largest. The block counts its right-hand-side evaluations (``aux``, read by
+:func:`amblab.studies.drop_reference.integration_counts`) for either method.
 
 Certification and the python-control twin take the linearized block (``active = 0``): the
 forces ``k_i i + k_x s`` about the centred rotor at bias, linear coils, no saturation, no
@@ -66,8 +86,10 @@ States
     current deviations (per axis ``c+``, ``c-``), spin angle and speed, the two race speeds,
     four energies (friction and contact damping per plane).
 ``aux``
-    Bookkeeping of the last tick, not a linear state (7 floats): contact forces ``N_a``,
-    ``N_b``, penetrations, friction powers, the running error estimate.
+    Bookkeeping, not a linear state (10 floats): of the last tick the contact forces
+    ``N_a``, ``N_b``, penetrations, friction powers; the running error estimate, the
+    adaptive step's proposed step [s], the count of right-hand-side evaluations and of
+    steps forced at ``dt / max_substeps``.
 
 Inputs / outputs
 ----------------
@@ -86,7 +108,9 @@ Source
 ------
 Schweitzer & Maslen (2009) Eq. 2.40 (the force of a magnet pair), Hunt & Crossley (1975)
 (Hertz contact damping); the rotor, coil, amplifier, friction and race models, RK4 with
-contact location and the Richardson estimate: amblab (issue 25, notes/i25-drop.md).
+contact location and the Richardson estimate: amblab (issue 25, notes/i25-drop.md); the
+adaptive pair and its step control: Dormand & Prince (1980), Hairer, Norsett & Wanner (1993)
+Sect. II.4, II.5 (notes/i25-adaptive.md).
 """
 
 from __future__ import annotations
