@@ -189,8 +189,9 @@ def adaptive_drop(p: Mapping, spin_hz: float, t_end_s: float, dt_s: float, *,
                 # planes cross together; the solver may report one): its mode from the
                 # direction it moves, so that no zero-length segment follows
                 px, py = x[0] + z * x[2], x[1] + z * x[3]
-                if abs(px * px + py * py - cb2) <= 1e-6 * cb2:
-                    modes[j] = px * (x[4] + z * x[6]) + py * (x[5] + z * x[7]) > 0
+                dg = px * (x[4] + z * x[6]) + py * (x[5] + z * x[7])
+                if abs(px * px + py * py - cb2) <= 1e-6 * cb2 and dg != 0.0:
+                    modes[j] = dg > 0
             dirs[j] = -1.0 if modes[j] else 1.0
     return {"t_s": t_eval, "planes_m": _plane_xy(p, out), "nfev": nfev,
             "wall_s": time.perf_counter() - w0, "events": located}
