@@ -91,7 +91,8 @@ def drop_table(results) -> dict:
         "t_first_fault_s": t_trip if math.isfinite(t_trip) else None,
         "max_error_estimate_m": float(np.max(sig["err_m"])),
         "integration": integration_text(c),
-        "certificate_covers": "the linearized loop before the faults (nl_rotor about the "
+        "certificate_covers": f"the linearized loop before the faults ("
+                              f"{str(c.get('model', 'nl_rotor')).split(' ')[0]} about the "
                               "centred rotor at bias; no contact, saturation or power loss)",
         "spin_hz": {"first": float(sig["spin_hz"][0]), "last": float(sig["spin_hz"][-1])},
         "whirl_window_s": WINDOW_S,
