@@ -58,9 +58,11 @@ from ..scenario import Scenario, load_scenario, scenario_from_dict
 from ..scenario.limits import add_actuator, add_adc, add_checks
 from ..scenario.measurement import sensor_gains
 from ..sim import LoopBuilder, Program
-from ..sim.certify import MAX_PERIOD_TICKS, Certificate
+from ..sim.c_engine import prepare_libraries
+from ..sim.certify import MAX_PERIOD_TICKS, Certificate, linearized
 from ..sim.certify_grid import certify_range
 from ..sim.rate_check import check_speed_rate, segment_spans
+from ..sim.simulate import engine_for
 from ..stabilizers.cross_feedback import report_speeds
 from ..stabilizers.from_table import STABILIZERS, stabilizer_table
 from .contact import (
@@ -141,6 +143,9 @@ class Loop:
     contact: ContactPlan | None = None  # touchdown = "contact": the nonlinear rotor
     healthy: Program | None = None  # the loop before its [[event]] faults (certified)
     signal_channels: dict = field(default_factory=dict)  # name -> (channels, units)
+    #: what ``amblab.run`` computes after the simulation (:func:`_deferred_reports`): the
+    #: stability report and the modes, so that the first tick does not wait for them
+    deferred: tuple[bool, bool] = (False, False)
 
     def analysed(self) -> Loop:
         """The loop the certificate and the stability report read: before the faults."""
@@ -348,20 +353,22 @@ def _add_controller(b: LoopBuilder, c1, c1_at, terms: dict, delay_samples: int,
         b.delay("u", u_out, delay_samples)
 
 
-def _stability_report(loop: Loop, stabilizer: Mapping, grid_hz: list[float]) -> LoopReport:
+def _stability_report(loop: Loop, stabilizer: Mapping, grid_hz: list[float],
+                      peak_only: bool = False) -> LoopReport:
     """The loop as implemented (delays, converters, plug-ins) on the run's speed grid,
-    before anything is simulated (cached)."""
+    before anything is simulated (cached; ``peak_only``: the verdicts only)."""
     plant = loop.plant
     with design_errors("stabilizer", stabilizer):  # e.g. gains that overflow the loop
         prog = loop.analysed().program  # one report per lowered loop (variants of noise)
         has_plugins = bool(loop.plugin_on_s)
+        extra = ("verdicts",) if peak_only else ()  # the whole report's key unchanged
         return DESIGN_CACHE.report(
-            lambda: loop_report(prog, plant, grid_hz, has_plugins),
+            lambda: loop_report(prog, plant, grid_hz, has_plugins, peak_only),
             dict(prog.arrays), float(prog.dt), grid_hz, has_plugins,
-            list(plant.outputs), list(plant.inputs))
+            list(plant.outputs), list(plant.inputs), *extra)
 
 
-def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = False,
+def build_loop(scn: Scenario, *, stability_report: bool | str = True, stream: bool = False,
                plant_grid_hz: list[float] | None = None, modes: bool | None = None) -> Loop:
     """Build the loop of a scenario (plant, stabilizer, plug-ins, disturbances).
 
@@ -370,13 +377,15 @@ def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = F
     The stability report is of the loop as implemented, computed on the built program before
     anything is simulated (:func:`amblab.runner.loop_checks.loop_report`);
     ``stability_report=False`` leaves it out (``Loop.stability`` None) unless ``[checks]
-    max_zone`` needs it. ``stream=True`` makes no
-    whole-run input arrays (``Loop.exo``, ``speed_hz``, ... are None; ``Loop.inputs`` makes
-    them by chunk: a long run, :mod:`amblab.scenario.recording`). ``plant_grid_hz``: the
-    speeds [Hz] a speed-dependent plant is tabulated at (default: the run's 9-speed grid;
-    the unbalance response over a wider speed range, :mod:`amblab.analysis.unbalance`).
-    ``modes``: the closed-loop modes over speed (``Loop.modes``, a run whose speed changes;
-    default: as ``stability_report``); a sweep's points leave them out (no column reads them).
+    max_zone`` needs it; ``"verdicts"`` computes only its verdicts (per axis peak ``|S|``,
+    zone, stability: a sweep point's columns and ``max_zone``, the margins NaN).
+    ``stream=True`` makes no whole-run input arrays (``Loop.exo``, ``speed_hz``, ... are
+    None; ``Loop.inputs`` makes them by chunk: a long run,
+    :mod:`amblab.scenario.recording`). ``plant_grid_hz``: the speeds [Hz] a speed-dependent
+    plant is tabulated at (default: the run's 9-speed grid; the unbalance response over a
+    wider speed range, :mod:`amblab.analysis.unbalance`). ``modes``: the closed-loop modes
+    over speed (``Loop.modes``, a run whose speed changes; default: as
+    ``stability_report``); a sweep's points leave them out (no column reads them).
     """
     d = _design_stabilizer(scn.plant, scn.design_plant, scn.stabilizer, scn.dt_s)
     plant = d.plant
@@ -412,7 +421,8 @@ def build_loop(scn: Scenario, *, stability_report: bool = True, stream: bool = F
         used["events"] = [{k: v for k, v in vars(e).items() if v is not None}
                           for e in scn.events]
     if stability_report or scn.max_zone is not None:
-        loop.stability = _stability_report(loop, scn.stabilizer, ticks.grid())
+        loop.stability = _stability_report(loop, scn.stabilizer, ticks.grid(),
+                                           stability_report == "verdicts")
         check_zone(loop.stability, scn.max_zone, scn.label)
     if stability_report if modes is None else modes:  # Campbell / damping maps of the loop
         loop.modes = loop_modes(loop, ticks.grid(), scn.orders)
@@ -514,14 +524,46 @@ def _in_variant(r: Scenario, base: Scenario) -> Iterator[None]:
 
 
 def _build_loops(runs: list[Scenario], stream: bool | None) -> list[tuple[Scenario, Loop]]:
-    """Every run's loop, built and its recorded signals checked."""
+    """Every run's loop, built and its recorded signals checked. The stability report and
+    the modes are left for after the simulation (:func:`_deferred_reports`), except the
+    report of a run whose ``[checks] max_zone`` refuses a loop (that one comes first)."""
     loops = []
     for r in runs:
         with _in_variant(r, runs[0]):
-            loop = build_loop(r, stream=use_stream(r, stream))
+            loop = build_loop(r, stream=use_stream(r, stream), stability_report=False,
+                              modes=False)
+            loop.deferred = (loop.stability is None, True)
             _check_signals(r, loop)
         loops.append((r, loop))
     return loops
+
+
+def _deferred_reports(scn: Scenario, loop: Loop) -> None:
+    """The stability report and the modes of a loop built by :func:`_build_loops`, computed
+    once its simulation has run (the same functions and grid as :func:`build_loop`), and the
+    warning of a zone C/D loop (it names the caller of :func:`run`)."""
+    report, modes = loop.deferred
+    loop.deferred = (False, False)
+    grid = _speed_grid(loop.speed_stats or loop.speed_hz)
+    if report:
+        loop.stability = _stability_report(loop, scn.stabilizer, grid)
+        msg = zone_warning(loop.stability, scn.label, stacklevel=6)
+        if msg:
+            loop.warnings.append(msg)
+    if modes:
+        loop.modes = loop_modes(loop, grid, scn.orders)
+
+
+def _prepare_engines(loops: list[tuple[Scenario, Loop]]) -> None:
+    """The C libraries of the built loops' structures (each run's program and the linearized
+    copy its certification reads) compiled side by side, before the cost probe and the
+    certification ask for them one after the other (:func:`amblab.sim.c_engine.
+    prepare_libraries`; only where the run takes the C engine)."""
+    progs = []
+    for r, loop in loops:
+        if engine_for(loop.program, r.n_steps) == "c":
+            progs += [loop.program, linearized(loop.analysed().program)]
+    prepare_libraries(progs)
 
 
 def _checked_cost(loops: list[tuple[Scenario, Loop]], max_wall_s: float | None,
@@ -648,10 +690,13 @@ def run(scenario: Scenario | str, *, plant=None, controller=None,
     if callable(phase):  # design and certification come first; the first run compiles
         phase("compiling and certifying")
     loops = _build_loops(runs, stream)
+    _prepare_engines(loops)
     # the cost, measured on the built loops before the certification's passes over the run
     cost = _checked_cost(loops, scn.max_wall_s, stream, on_cost)
     built = _certify_loops(loops, certify_first)
     for r, loop, _ in built:  # warned here: the warning names the caller of run
+        if loop.stability is None:  # computed after the simulation (_deferred_reports)
+            continue
         msg = zone_warning(loop.stability, r.label)
         if msg:
             loop.warnings.append(msg)
@@ -706,11 +751,12 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     if cert is not None:
         # speeds, radii, the limiting mode, notes; "assumes": nonlinear blocks' stand-ins
         meta["certificate"] = cert.as_dict()
-    if loop.stability is not None:
-        meta["stability"] = loop.stability.as_dict()
-    if loop.modes is not None:
-        meta["modes"] = loop.modes.as_dict()
-    if loop.warnings:
+    later = any(loop.deferred)  # computed after the simulation: their places kept
+    if loop.stability is not None or later:
+        meta["stability"] = loop.stability.as_dict() if loop.stability is not None else None
+    if loop.modes is not None or later:
+        meta["modes"] = loop.modes.as_dict() if loop.modes is not None else None
+    if loop.warnings or later:
         meta["warnings"] = list(loop.warnings)
     if scn.compress:
         meta["hdf5_compress"] = True
@@ -744,6 +790,17 @@ def _run_one(scn: Scenario, loop: Loop, cert: Certificate | None,
     rec = record_run(RecordPlan.of(scn, stream), loop, record, chans, units, progress,
                      chunk_steps=chunk_steps)
     wall = time.perf_counter() - t0
+    if later:  # the stability report and the modes (amblab.run: after the simulation)
+        _deferred_reports(scn, loop)
+        for key, val in (("stability", loop.stability), ("modes", loop.modes)):
+            if val is None:
+                meta.pop(key)
+            else:
+                meta[key] = val.as_dict()
+        if loop.warnings:
+            meta["warnings"] = list(loop.warnings)
+        else:
+            meta.pop("warnings")
     meta["wall_s"] = wall
     meta["wall_ms_per_simulated_s"] = 1e3 * wall / scn.duration_s
     if rec.store is not None:
