@@ -68,6 +68,7 @@ class ContactPlan:
     disturbances: list
     exo: dict = field(default_factory=dict)   # name -> (width, fn(t_s) -> (n, width))
     substeps: int = 10
+    integration: dict = field(default_factory=dict)  # [integration] (method, tolerances)
     kind: str = "nl_rotor"   # or "flex_rotor" (a ROSS plant: plants.flex_drop)
 
     @property
@@ -187,7 +188,7 @@ def contact_plan(scn, plant) -> ContactPlan:
         return np.broadcast_to(w, (len(t), 4)).copy()
 
     return ContactPlan(model, keep, {"power": (1, power), "i_ff": (4, i_ff)}, scn.substeps,
-                       kind)
+                       dict(scn.integration), kind)
 
 
 def controller_off_s(events) -> float:
@@ -208,16 +209,23 @@ def add_contact_plant(b, plan: ContactPlan, u_sig: str, events, spin0_hz: float)
         b.specs[-1].name = FAULT_GATE + "i_cmd"
     else:
         b.sum("i_cmd", [("i_tot", 1.0)])
+    ig = plan.integration or {"method": "rk4"}
     if plan.kind == "flex_rotor":   # a ROSS rotor, levitated in its static deflection
+        if ig["method"] != "rk4":
+            raise ScenarioError("integration.method", ig["method"],
+                                "'rk4' for a ROSS plant (its flex_rotor block has no "
+                                "adaptive step; nl_rotor, the rigid rotor, has)")
         b.flex_rotor("rotor", m.rotor.params(), u=["i_cmd", "power"], y="rotor",
                      substeps=plan.substeps, error_check=True,
                      initial={"eta": m.eta0, "spin0_hz": float(spin0_hz)})
         a, c = flex.output_spans(2)["sensor"]
         b.gain("sensors", m.outputs_from_rotor, u=f"rotor[{a}:{c}]", y="y_p")
     else:
+        tol = ({k: ig[k] for k in ("rtol", "atol", "max_substeps")}
+               if ig["method"] == "adaptive" else {})
         b.nl_rotor("rotor", m.rotor.params(), u=["i_cmd", "power"], y="rotor",
                    substeps=plan.substeps, error_check=True,
-                   initial={"spin0_hz": float(spin0_hz)})
+                   initial={"spin0_hz": float(spin0_hz)}, method=ig["method"], **tol)
         b.gain("sensors", m.outputs_from_rotor, u="rotor[0:8]", y="y_p")
     for name, (a, c, _) in plan.signals.items():
         b.sum(name, [(f"rotor[{a}:{c}]", 1.0)])

@@ -162,9 +162,13 @@ class LoopBuilder:
         error_check: bool = ...,
         initial: Mapping | None = ...,
         locate_contact: bool = ...,
+        method: str = ...,
+        rtol: float = ...,
+        atol: float = ...,
+        max_substeps: int = ...,
     ) -> None:
-        """Rigid rotor on nonlinear AMBs and backup bearings, RK4 between ticks. (block kind
-        ``nl_rotor``)"""
+        """Rigid rotor on nonlinear AMBs and backup bearings, RK4 or an adaptive step between
+        (block kind ``nl_rotor``)"""
     def flex_rotor(
         self,
         name: str,

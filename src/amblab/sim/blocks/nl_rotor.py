@@ -1,5 +1,5 @@
 """``nl_rotor``: a rigid rotor on nonlinear AMB actuators and backup bearings, integrated
-between ticks by fixed-step RK4 (issue 25).
+between ticks by fixed-step RK4 or an adaptive Dormand-Prince 5(4) step (issue 25).
 
 The first *nonlinear continuous* block kind: where ``plant`` advances a linear plant by its
 exact ZOH matrices, this block integrates its equations of motion over each tick with
@@ -15,6 +15,26 @@ an adaptive DOP853 / RK45 with located events, ``amblab.studies.drop_reference``
 ``error_check`` every tick is also integrated with ``nsub / 2`` substeps from the same
 state; the Richardson estimate ``|x_h - x_2h| / 15`` of the plane displacements' local error
 is kept as a running maximum (output ``err_m``).
+
+``method = "adaptive"`` (layout field ``method`` 1) integrates the tick instead by the
+Dormand & Prince (1980) 5(4) pair (Hairer, Norsett & Wanner (1993), *Solving Ordinary
+Differential Equations I*, Sect. II.5 Table 5.2; the 5th-order solution kept, local
+extrapolation) with the step-size control of Sect. II.4: the error norm Eq. (4.11)
+``err = sqrt(mean((y5 - y4)_i / sc_i)^2)``, ``sc_i = atol + rtol max(|x0_i|, |x1_i|)`` over
+the 24 states in SI units, a step accepted when ``err <= 1``, the next one Eq. (4.13) ``h
+min(10, max(0.2, 0.9 err^(-1/5)))`` (at most ``h`` right after a rejection). The steps land
+on every tick: the remaining part of the tick is split into ``ceil(rest / h)`` equal steps
+(the inputs, held over the tick, do not jump inside a step); the proposed step is carried to
+the next tick (state ``aux``). The smallest step is ``dt / max_substeps``: a step there is
+accepted even above the tolerance and counted (``aux``). Contact onsets and ends are located
+as for RK4 (the accepted step redone up to the crossing, the modes held over a step) but to
+``|r^2 - c_b^2| <= 1e-12 c_b^2`` by the Illinois variant of regula falsi (up to 16 partial
+steps: the adaptive steps are long, up to a tick in free flight, and the located time sets
+the force's switch); the steps after a crossing are error-controlled again. Its estimate
+``err_m`` is the embedded ``|y5 - y4|`` of the plane displacements summed over a tick's
+steps (an estimate of the 4th-order solution's error, so pessimistic for the 5th-order one
+kept), the run's largest. The block counts its right-hand-side evaluations (``aux``, read by
+:func:`amblab.studies.drop_reference.integration_counts`) for either method.
 
 Certification and the python-control twin take the linearized block (``active = 0``): the
 forces ``k_i i + k_x s`` about the centred rotor at bias, linear coils, no saturation, no
@@ -82,8 +102,10 @@ States
     current deviations (per axis ``c+``, ``c-``), spin angle and speed, the two race speeds,
     four energies (friction and contact damping per plane).
 ``aux``
-    Bookkeeping of the last tick, not a linear state (7 floats): contact forces ``N_a``,
-    ``N_b``, penetrations, friction powers, the running error estimate.
+    Bookkeeping, not a linear state (10 floats): of the last tick the contact forces
+    ``N_a``, ``N_b``, penetrations, friction powers; the running error estimate, the
+    adaptive step's proposed step [s], the count of right-hand-side evaluations and of
+    steps forced at ``dt / max_substeps``.
 
 Inputs / outputs
 ----------------
@@ -102,7 +124,9 @@ Source
 ------
 Schweitzer & Maslen (2009) Eq. 2.40 (the force of a magnet pair), Hunt & Crossley (1975)
 (Hertz contact damping); the rotor, coil, amplifier, friction and race models, RK4 with
-contact location and the Richardson estimate: amblab (issue 25, notes/i25-drop.md).
+contact location and the Richardson estimate: amblab (issue 25, notes/i25-drop.md); the
+adaptive pair and its step control: Dormand & Prince (1980), Hairer, Norsett & Wanner (1993)
+Sect. II.4, II.5 (notes/i25-adaptive.md).
 """
 
 from __future__ import annotations
@@ -117,7 +141,7 @@ from ...errors import ConfigError
 from ..signals import SIG_SPEED
 from ._base import Block, BlockSpec, Layout, Piece, listify
 
-__all__ = ["BLOCK", "OUTPUTS", "PARAMS", "add", "linear_model"]
+__all__ = ["AUX_NFEV", "BLOCK", "METHODS", "OUTPUTS", "PARAMS", "add", "linear_model"]
 
 #: parameter names (SI units), in storage order
 PARAMS = ("m_kg", "it_kg_m2", "ip_kg_m2", "g_m_s2", "z_a_m", "z_b_m", "k_mag_n_m2_a2",
@@ -146,17 +170,38 @@ OUTPUT_UNITS = ("m", "m", "m", "m", "A", "A", "A", "A", "N", "N", "m", "m", "W",
 #: magnet fluxes (eddy currents; per axis +, -, as the coils; deviations from i0 / g0 [A/m])
 NX = 32
 X_PHI, X_OM, X_RACE, X_EN, X_ED = 16, 17, 18, 20, 24
-NAUX = 7  # N_a, N_b, delta_a, delta_b, P_fa, P_fb, err
+NAUX = 10  # N_a, N_b, delta_a, delta_b, P_fa, P_fb, err, h proposed, evaluations, forced
+AUX_NFEV = 8  # in aux: the running count of right-hand-side evaluations, then forced steps
 _TWO_PI = 2.0 * math.pi
 _SB = 8  # scratch: [0:5] inputs, then the RK4 buffers of NX each
 _SX0, _SXS, _SKA, _SKD, _SXF = _SB, _SB + NX, _SB + 2 * NX, _SB + 3 * NX, _SB + 4 * NX
 _SXT, _SAUX = _SB + 5 * NX, _SB + 6 * NX
 _SMD = _SAUX + NAUX + 1  # the two planes' contact modes held over a step (locate_contact)
+_SKS = _SMD + 2  # the adaptive pair's 7 stage derivatives, NX each
+_SXE = _SKS + 7 * NX  # its error estimate y5 - y4 of the last step
+#: integration methods (layout field ``method``)
+METHODS = ("rk4", "adaptive")
+# Dormand & Prince (1980) 5(4) pair, Hairer, Norsett & Wanner (1993) Sect. II.5 Table 5.2:
+# a (7 x 7, row = stage), b (5th order, the solution kept: local extrapolation) and
+# e = b - b_hat (the embedded 4th-order solution's difference: the error estimate)
+_DP_A = np.zeros((7, 7))
+_DP_A[1, 0] = 1 / 5
+_DP_A[2, :2] = [3 / 40, 9 / 40]
+_DP_A[3, :3] = [44 / 45, -56 / 15, 32 / 9]
+_DP_A[4, :4] = [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729]
+_DP_A[5, :5] = [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]
+_DP_A[6, :6] = [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]
+_DP_B = _DP_A[6].copy()
+_DP_BHAT = np.array([5179 / 57600, 0.0, 7571 / 16695, 393 / 640, -92097 / 339200,
+                     187 / 2100, 1 / 40])
+_DP_E = _DP_B - _DP_BHAT
+_RK_A, _RK_B, _RK_E = 2, 51, 58  # in the ``rk`` field: rtol, atol, a, b, e
 
-LAYOUT = Layout(ints=("active", "nsub", "check", "locate"), floats=("prm",),
-                states=("x", "aux"))
-_ACT, _NSUB, _CHK, _LOC = (LAYOUT.at(k) for k in ("active", "nsub", "check", "locate"))
-_PRM, _SXX, _SAX = LAYOUT.at("prm"), LAYOUT.at("x"), LAYOUT.at("aux")
+LAYOUT = Layout(ints=("active", "nsub", "check", "locate", "method", "maxsub"),
+                floats=("prm", "rk"), states=("x", "aux"))
+_ACT, _NSUB, _CHK, _LOC, _MTH, _MXS = (LAYOUT.at(k) for k in ("active", "nsub", "check",
+                                                             "locate", "method", "maxsub"))
+_PRM, _RK, _SXX, _SAX = LAYOUT.at("prm"), LAYOUT.at("rk"), LAYOUT.at("x"), LAYOUT.at("aux")
 
 _INITIAL = ("xc_m", "yc_m", "beta_rad", "gamma_rad", "vx_m_s", "vy_m_s", "vbeta_rad_s",
             "vgamma_rad_s", "spin0_hz")
@@ -198,8 +243,10 @@ def _check(name: str, p: Mapping) -> np.ndarray:
 
 def add(b, name: str, params: Mapping, u: str | Sequence[str], y: str, substeps: int = 10,
         error_check: bool = True, initial: Mapping | None = None,
-        locate_contact: bool = True) -> None:
-    """Rigid rotor on nonlinear AMBs and backup bearings, RK4 between ticks.
+        locate_contact: bool = True, method: str = "rk4", rtol: float = 1e-6,
+        atol: float = 1e-12, max_substeps: int = 1000) -> None:
+    """Rigid rotor on nonlinear AMBs and backup bearings, RK4 or an adaptive step between
+    ticks.
 
     Parameters
     ----------
@@ -224,8 +271,36 @@ def add(b, name: str, params: Mapping, u: str | Sequence[str], y: str, substeps:
         contact mode held over a step, a step across the clearance redone up to the
         crossing (linear interpolation and one regula falsi step), the mode switched there.
         False: the contact force tested at every RK4 stage (its kink inside steps).
+    method : {"rk4", "adaptive"}
+        ``"rk4"``: ``substeps`` classical RK4 steps per tick (the Richardson estimate with
+        ``error_check``). ``"adaptive"``: the Dormand-Prince 5(4) pair with step-size
+        control (the module docstring), the steps landing on every tick; ``substeps`` and
+        ``error_check`` are not used (its embedded estimate is the error check).
+    rtol, atol : float
+        Adaptive: the tolerances of the error norm, ``sc_i = atol + rtol max(|x_i|,
+        |x_i'|)`` over the 24 states in their SI units (``0 < rtol < 1``, ``atol > 0``).
+    max_substeps : int
+        Adaptive: the smallest step is ``dt / max_substeps`` (a step at it is accepted
+        even above the tolerance and counted; its estimate enters ``err_m``).
     """
     prm = _check(name, params)
+    if method not in METHODS:
+        raise ConfigError(f"nl_rotor {name}.method", method, f"one of {list(METHODS)}")
+    integ = {"method": method, "rtol": 1e-6, "atol": 1e-12, "max_substeps": 1000}
+    if method == "adaptive":
+        for key, val in (("rtol", rtol), ("atol", atol)):
+            ok = isinstance(val, (int, float)) and not isinstance(val, bool) and \
+                math.isfinite(val) and (1e-14 <= val < 1.0 if key == "rtol" else val > 0.0)
+            if not ok:
+                raise ConfigError(f"nl_rotor {name}.{key}", val,
+                                  "a number in [1e-14, 1)" if key == "rtol" else
+                                  "a finite number > 0 (in the states' SI units)")
+        if isinstance(max_substeps, bool) or not isinstance(max_substeps, (int, np.integer)) \
+                or not 1 <= max_substeps <= 1_000_000:
+            raise ConfigError(f"nl_rotor {name}.max_substeps", max_substeps,
+                              "a whole number in [1, 1000000]")
+        integ.update(rtol=float(rtol), atol=float(atol), max_substeps=int(max_substeps))
+        substeps, error_check = 2, False
     n = int(substeps)
     if n != substeps or n < 1 or (error_check and n % 2):
         raise ConfigError(f"nl_rotor {name}.substeps", substeps,
@@ -236,7 +311,7 @@ def add(b, name: str, params: Mapping, u: str | Sequence[str], y: str, substeps:
         raise ConfigError(f"nl_rotor {name}.initial", sorted(bad), f"keys of {_INITIAL}")
     b._add(BlockSpec(BLOCK.kind, name, listify(u), y,
                      {"prm": prm, "nsub": n, "check": bool(error_check),
-                      "locate": bool(locate_contact),
+                      "locate": bool(locate_contact), "integration": integ,
                       "initial": {k: float(init.get(k, 0.0)) for k in _INITIAL}}))
 
 
@@ -277,6 +352,20 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
         state[sx + X_OM] = _TWO_PI * sig[SIG_SPEED]
     npass = 2 if (act == 1 and ipar[q0 + _CHK] == 1) else 1
     loc = ipar[q0 + _LOC] if act == 1 else 0
+    adp = ipar[q0 + _MTH]  # 1: the Dormand-Prince 5(4) pair with step control; 0: RK4
+    pk = p0 + ipar[q0 + _RK]
+    if adp == 1:
+        npass = 1  # the embedded estimate is the error check
+    nstg = 7 if adp == 1 else 4
+    hmin = dt / ipar[q0 + _MXS]
+    hprop = state[sa + 7] if state[sa + 7] > 0.0 else dt
+    nfev = state[sa + 8]
+    nforce = state[sa + 9]
+    ea0 = 0.0  # the tick's embedded estimates of x_a, y_a, x_b, y_b (summed over its steps)
+    ea1 = 0.0
+    ea2 = 0.0
+    ea3 = 0.0
+    errn = 0.0
     m = par[pp + P_M]
     it = par[pp + P_IT]
     ipol = par[pp + P_IP]
@@ -302,7 +391,7 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
     lgap = par[pp + P_LG]
     tau = par[pp + P_ED]
     for ps in range(npass):
-        ns = nsub if ps == 0 else nsub // 2
+        ns = 1 if adp == 1 else (nsub if ps == 0 else nsub // 2)
         h = dt / ns
         for j in range(NX):
             scratch[_SX0 + j] = state[sx + j]
@@ -318,6 +407,12 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
         gta = 0.0
         gtb = 0.0
         th = 1.0
+        tdone = 0.0       # adaptive: the part of the tick done
+        pick = adp == 1   # adaptive: the next step from the controller
+        land = False      # adaptive: the step tried ends on the tick
+        atmin = False     # adaptive: the step at its floor dt / max_substeps
+        rejected = False  # adaptive: the last step tried was rejected
+        side = 0          # the end of the bracket replaced last (Illinois, adaptive)
         while True:
             if fresh and loc == 1:
                 # contact modes held over the step (the force law continued smoothly past
@@ -328,18 +423,38 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
                     ya = scratch[_SX0 + 1] + z * scratch[_SX0 + 3]
                     scratch[_SMD + pl] = 1.0 if xa * xa + ya * ya > cb * cb else 0.0
                 fresh = False
+            if pick:
+                # the controller's step, evened so that the steps land on the tick
+                rem = dt - tdone
+                hq = max(hprop, hmin)
+                atmin = hq <= hmin
+                nq = math.ceil(rem / hq)
+                if nq <= 1:
+                    hh = rem
+                    land = True
+                else:
+                    hh = rem / nq
+                    land = False
+                pick = False
             last = nsd == ns  # the extra pass: the contact quantities at the end state
             for j in range(NX):
                 scratch[_SKA + j] = 0.0
-            for stg in range(4):
+            for stg in range(nstg):
                 if stg == 0:
                     for j in range(NX):
                         scratch[_SXS + j] = scratch[_SX0 + j]
+                elif adp == 1:
+                    for j in range(NX):
+                        acc = 0.0
+                        for i in range(stg):
+                            acc += par[pk + _RK_A + 7 * stg + i] * scratch[_SKS + i * NX + j]
+                        scratch[_SXS + j] = scratch[_SX0 + j] + hh * acc
                 else:
                     cst = 0.5 * hh if stg < 3 else hh
                     for j in range(NX):
                         scratch[_SXS + j] = scratch[_SX0 + j] + cst * scratch[_SKD + j]
                 # ---- derivative of scratch[_SXS:] into scratch[_SKD:] --------------------
+                nfev += 1.0
                 om = scratch[_SXS + X_OM]
                 phi = scratch[_SXS + X_PHI]
                 fxc = 0.0
@@ -497,15 +612,52 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
                 # ---- end of the derivative -----------------------------------------------
                 if last:
                     break
-                wst = 1.0 if (stg == 0 or stg == 3) else 2.0
-                for j in range(NX):
-                    scratch[_SKA + j] += wst * scratch[_SKD + j]
+                if adp == 1:
+                    for j in range(NX):
+                        scratch[_SKS + stg * NX + j] = scratch[_SKD + j]
+                else:
+                    wst = 1.0 if (stg == 0 or stg == 3) else 2.0
+                    for j in range(NX):
+                        scratch[_SKA + j] += wst * scratch[_SKD + j]
             if last:
                 break
-            for j in range(NX):
-                scratch[_SXT + j] = scratch[_SX0 + j] + hh / 6.0 * scratch[_SKA + j]
+            if adp == 1:
+                # the 5th-order solution and the embedded difference; the error's norm
+                # Hairer, Norsett & Wanner (1993) II.4 Eq. (4.11) (sc from rtol, atol)
+                errn = 0.0
+                for j in range(NX):
+                    acc = 0.0
+                    acce = 0.0
+                    for i in range(7):
+                        acc += par[pk + _RK_B + i] * scratch[_SKS + i * NX + j]
+                        acce += par[pk + _RK_E + i] * scratch[_SKS + i * NX + j]
+                    xn = scratch[_SX0 + j] + hh * acc
+                    scratch[_SXT + j] = xn
+                    ej = hh * acce
+                    scratch[_SXE + j] = ej
+                    sc = par[pk + 1] + par[pk] * max(abs(scratch[_SX0 + j]), abs(xn))
+                    errn += (ej / sc) * (ej / sc)
+                errn = math.sqrt(errn / NX)
+            else:
+                for j in range(NX):
+                    scratch[_SXT + j] = scratch[_SX0 + j] + hh / 6.0 * scratch[_SKA + j]
             redo = False
-            if loc == 1 and refine > 0:
+            if adp == 1 and refine == 0:
+                # step control, Hairer, Norsett & Wanner (1993) II.4 Eq. (4.13): h (0.9
+                # (1/err)^(1/5)) within [0.2, 10] h (at most h right after a rejection)
+                fq = 0.9 * math.pow(errn, -0.2) if errn > 0.0 else 10.0
+                if errn > 1.0 and not atmin:
+                    hprop = hh * max(fq, 0.2)
+                    pick = True
+                    redo = True
+                    rejected = True
+                else:
+                    if errn > 1.0:
+                        nforce += 1.0  # accepted at the floor above the tolerance
+                    hprop = hh * min(max(fq, 0.2), 1.0 if rejected else 10.0)
+                    rejected = False
+                    rest = hh
+            if loc == 1 and refine > 0 and not redo:
                 # locating a crossing of plane wp: regula falsi on r^2 - c_b^2 over the part
                 z = par[pp + P_ZA + wp]
                 xb = scratch[_SXT + 0] + z * scratch[_SXT + 2]
@@ -514,17 +666,25 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
                 if (gt > 0.0) == (gta > 0.0):
                     ta = th
                     gta = gt
+                    if adp == 1 and side == 1:
+                        gtb = 0.5 * gtb  # Illinois: the end kept twice, its value halved
+                    side = 1
                 else:
                     tb = th
                     gtb = gt
+                    if adp == 1 and side == 2:
+                        gta = 0.5 * gta
+                    side = 2
                 refine -= 1
+                if adp == 1 and abs(gt) <= 1e-12 * cb * cb:
+                    refine = 0  # adaptive: located to 1e-12 of c_b^2 (its long steps)
                 if refine > 0 and gta != gtb:
                     th = ta + (tb - ta) * gta / (gta - gtb)
                     hh = th * rest
                     redo = True
                 else:
                     refine = -1  # accept this partial step: the crossing
-            elif loc == 1 and nsplit < 4:
+            elif loc == 1 and nsplit < 4 and not redo:
                 # a plane whose end state is across the clearance from its held mode: the
                 # step is redone up to the crossing (first guess: linear interpolation)
                 th = 1.0
@@ -547,20 +707,32 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
                     nsplit += 1
                     ta = 0.0
                     tb = 1.0
-                    refine = 2
+                    refine = 16 if adp == 1 else 2
+                    side = 0
                     hh = th * rest
                     redo = True
             if not redo:
                 for j in range(NX):
                     scratch[_SX0 + j] = scratch[_SXT + j]
+                if adp == 1:
+                    za = par[pp + P_ZA]
+                    zb = par[pp + P_ZA + 1]
+                    ea0 += abs(scratch[_SXE + 0] + za * scratch[_SXE + 2])
+                    ea1 += abs(scratch[_SXE + 1] + za * scratch[_SXE + 3])
+                    ea2 += abs(scratch[_SXE + 0] + zb * scratch[_SXE + 2])
+                    ea3 += abs(scratch[_SXE + 1] + zb * scratch[_SXE + 3])
+                    tdone += hh
+                    pick = True
                 if refine == -1:
                     # the crossing: plane wp changes mode, the rest of the substep follows
                     refine = 0
                     scratch[_SMD + wp] = 1.0 - scratch[_SMD + wp]
-                    rest = rest - hh
-                    hh = rest
+                    if adp == 0:
+                        rest = rest - hh
+                        hh = rest
                 else:
-                    nsd += 1
+                    if adp == 0 or land:
+                        nsd += 1
                     hh = h
                     rest = h
                     nsplit = 0
@@ -578,11 +750,16 @@ def update(sig, state, par, ipar, in_idx, out_idx, i0, ni, o0, no, p0, q0, s0, s
             ey = (scratch[_SXF + 1] - scratch[_SX0 + 1]) + z * (scratch[_SXF + 3] -
                                                                 scratch[_SX0 + 3])
             err = max(err, abs(ex) / 15.0, abs(ey) / 15.0)
+    if adp == 1:
+        err = max(err, max(max(ea0, ea1), max(ea2, ea3)))
     for j in range(NX):
         state[sx + j] = scratch[_SXF + j]
     for j in range(6):
         state[sa + j] = scratch[_SAUX + j]
     state[sa + 6] = err
+    state[sa + 7] = hprop if adp == 1 else 0.0
+    state[sa + 8] = nfev
+    state[sa + 9] = nforce
     if act == 0:
         for j in range(X_PHI, NX if tau <= 0.0 else X_ED):  # the lagged fluxes are linear
             state[sx + j] = 0.0
@@ -672,7 +849,7 @@ class _NlRotor(Block):
         self._need(spec, in_widths, 5)
 
     def scratch_size(self, piece):
-        return _SMD + 2
+        return _SXE + NX
 
     def lower(self, spec, in_idx, out_idx, dt):
         d = spec.data
@@ -690,9 +867,14 @@ class _NlRotor(Block):
                     k = X_ED + 4 * pl + 2 * ax
                     x[k] = ib / max(g0 - s, 0.05 * g0) - ib / g0
                     x[k + 1] = ib / max(g0 + s, 0.05 * g0) - ib / g0
+        ig = d.get("integration", {"method": "rk4", "rtol": 1e-6, "atol": 1e-12,
+                                   "max_substeps": 1000})
+        rk = np.concatenate([[ig["rtol"], ig["atol"]], _DP_A.ravel(), _DP_B, _DP_E])
         par, ipar, st0 = LAYOUT.pack(active=1, nsub=d["nsub"], check=int(d["check"]),
-                                     locate=int(d.get("locate", True)), prm=d["prm"], x=x,
-                                     aux=np.zeros(NAUX))
+                                     locate=int(d.get("locate", True)),
+                                     method=METHODS.index(ig["method"]),
+                                     maxsub=int(ig["max_substeps"]), prm=d["prm"], rk=rk,
+                                     x=x, aux=np.zeros(NAUX))
         yield Piece(self.kind, False, in_idx, out_idx, par, ipar, st0)
 
     def statespace(self, spec, ctx):
@@ -708,7 +890,7 @@ class _NlRotor(Block):
 
         consts = {k: v for k, v in globals().items() if k.startswith(("P_", "X_"))
                   and isinstance(v, int)}
-        emit(piece, cw, LAYOUT, NX, NAUX, consts, _TWO_PI)
+        emit(piece, cw, LAYOUT, NX, NAUX, consts, _TWO_PI, (_RK_A, _RK_B, _RK_E))
 
 
 BLOCK = _NlRotor()
