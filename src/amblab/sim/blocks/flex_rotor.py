@@ -19,6 +19,8 @@ the mass distribution from ``M``). A new module rather than a generalization of
 ``nl_rotor`` (decision, notes/i25-flex.md): its state is sized by the modes and planes,
 its forces enter through mode shapes, and two other branches change ``nl_rotor`` itself.
 
+Equations
+---------
 Per plane ``p`` (a bearing node; the backup bearing at the same node):
 
 * actuator ``amode = 1``: the differential pair of ``nl_rotor`` (Schweitzer & Maslen (2009)
@@ -33,21 +35,42 @@ Per plane ``p`` (a bearing node; the backup bearing at the same node):
   spin angle plus the plane's phase;
 * spin: held at the true speed (a drive), or free, ``Omega' = sum(mu N R) / I_p``.
 
-States ``x``: ``eta (nm)``, ``eta' (nm)``, coil deviations (4 per plane: per axis ``c+``,
-``c-``), spin angle, spin speed, race speeds (1 per plane), energies (friction and contact
-damping per plane); ``aux`` (bookkeeping, not linear states): contact force, penetration,
-friction power per plane, the running error estimate.
-
-Inputs ``[i_cmd (A x, A y, B x, B y, ...) [A], power [-]]``; outputs (:func:`output_names`):
-plane ``x, y`` [m], sensor ``x, y`` [m] (the plant's outputs, ``Phi`` rows at the sensor
-nodes), control currents [A], contact force [N], penetration [m], friction power [W], race
-speed [Hz] per plane, spin [Hz], dissipated energy [J] per plane, ``err_m``.
-
 Certification and the python-control twin (:func:`linear_model`) take the linearized block
 (``active = 0``): ``k_i i + k_x s`` (with the coils' current loop for ``amode = 1``), no
 contact, gravity, unbalance or power loss, the spin at the frozen speed: with ``amode = 0``
 exactly the ROSS plant's state space (``K_m - sum T_p^T k_x T_p`` is its ``Phi^T (K + K_amb)
 Phi``).
+
+States
+------
+``x``
+    The integrated state: ``eta (nm)``, ``eta' (nm)``, coil deviations (4 per plane: per
+    axis ``c+``, ``c-``), spin angle, spin speed, race speeds (1 per plane), energies
+    (friction and contact damping per plane).
+``aux``
+    Bookkeeping, not a linear state: contact force, penetration, friction power per plane,
+    the running error estimate.
+
+Inputs / outputs
+----------------
+Inputs ``[i_cmd (A x, A y, B x, B y, ...) [A], power [-]]``; outputs (:func:`output_names`):
+plane ``x, y`` [m], sensor ``x, y`` [m] (the plant's outputs, ``Phi`` rows at the sensor
+nodes), control currents [A], contact force [N], penetration [m], friction power [W], race
+speed [Hz] per plane, spin [Hz], dissipated energy [J] per plane, ``err_m``.
+
+Units
+-----
+SI throughout: displacements [m], modal coordinates in the units of ``Phi^T M Phi = I``
+[m kg^0.5], currents [A], voltages [V], forces [N], powers [W], energies [J], speeds of the
+outputs [Hz].
+
+Source
+------
+Schweitzer & Maslen (2009) Eq. 2.40 (the force of a magnet pair), Hunt & Crossley (1975)
+(Hertz contact damping); the modal reduction as ROSS's rotor matrices reduced by
+:func:`amblab.plants.ross.plant_from_ross`; the coil, amplifier, friction and race models,
+RK4 with contact location and the Richardson estimate as ``nl_rotor`` (issue 25,
+notes/i25-drop.md, notes/i25-flex.md).
 """
 
 from __future__ import annotations

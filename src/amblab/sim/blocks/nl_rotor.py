@@ -21,8 +21,8 @@ Dormand & Prince (1980) 5(4) pair (Hairer, Norsett & Wanner (1993), *Solving Ord
 Differential Equations I*, Sect. II.5 Table 5.2; the 5th-order solution kept, local
 extrapolation) with the step-size control of Sect. II.4: the error norm Eq. (4.11)
 ``err = sqrt(mean((y5 - y4)_i / sc_i)^2)``, ``sc_i = atol + rtol max(|x0_i|, |x1_i|)`` over
-the 24 states in SI units, a step accepted when ``err <= 1``, the next one Eq. (4.13) ``h
-min(10, max(0.2, 0.9 err^(-1/5)))`` (at most ``h`` right after a rejection). The steps land
+the integrated states (``NX``) in SI units, a step accepted when ``err <= 1``, the next one
+Eq. (4.13) ``h min(10, max(0.2, 0.9 err^(-1/5)))`` (at most ``h`` right after a rejection). The steps land
 on every tick: the remaining part of the tick is split into ``ceil(rest / h)`` equal steps
 (the inputs, held over the tick, do not jump inside a step); the proposed step is carried to
 the next tick (state ``aux``). The smallest step is ``dt / max_substeps``: a step there is
@@ -98,9 +98,10 @@ actuator and backup bearing of a plane at the same place:
 States
 ------
 ``x``
-    The integrated state (24 floats): ``xc, yc, beta, gamma`` and their rates, the eight coil
+    The integrated state (32 floats): ``xc, yc, beta, gamma`` and their rates, the eight coil
     current deviations (per axis ``c+``, ``c-``), spin angle and speed, the two race speeds,
-    four energies (friction and contact damping per plane).
+    four energies (friction and contact damping per plane), the eight lagged magnet fluxes
+    (eddy currents).
 ``aux``
     Bookkeeping, not a linear state (10 floats): of the last tick the contact forces
     ``N_a``, ``N_b``, penetrations, friction powers; the running error estimate, the
@@ -278,7 +279,7 @@ def add(b, name: str, params: Mapping, u: str | Sequence[str], y: str, substeps:
         ``error_check`` are not used (its embedded estimate is the error check).
     rtol, atol : float
         Adaptive: the tolerances of the error norm, ``sc_i = atol + rtol max(|x_i|,
-        |x_i'|)`` over the 24 states in their SI units (``0 < rtol < 1``, ``atol > 0``).
+        |x_i'|)`` over the integrated states in their SI units (``0 < rtol < 1``, ``atol > 0``).
     max_substeps : int
         Adaptive: the smallest step is ``dt / max_substeps`` (a step at it is accepted
         even above the tolerance and counted; its estimate enters ``err_m``).
