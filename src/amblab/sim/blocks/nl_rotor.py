@@ -22,8 +22,8 @@ Differential Equations I*, Sect. II.5 Table 5.2; the 5th-order solution kept, lo
 extrapolation) with the step-size control of Sect. II.4: the error norm Eq. (4.11)
 ``err = sqrt(mean((y5 - y4)_i / sc_i)^2)``, ``sc_i = atol + rtol max(|x0_i|, |x1_i|)`` over
 the integrated states (``NX``) in SI units, a step accepted when ``err <= 1``, the next one
-Eq. (4.13) ``h min(10, max(0.2, 0.9 err^(-1/5)))`` (at most ``h`` right after a rejection). The steps land
-on every tick: the remaining part of the tick is split into ``ceil(rest / h)`` equal steps
+Eq. (4.13) ``h min(10, max(0.2, 0.9 err^(-1/5)))`` (at most ``h`` right after a
+rejection). The steps land on every tick: the remaining part of the tick is split into ``ceil(rest / h)`` equal steps
 (the inputs, held over the tick, do not jump inside a step); the proposed step is carried to
 the next tick (state ``aux``). The smallest step is ``dt / max_substeps``: a step there is
 accepted even above the tolerance and counted (``aux``). Contact onsets and ends are located
