@@ -24,8 +24,8 @@ extrapolation) with the step-size control of Sect. II.4: the error norm Eq. (4.1
 the integrated states (``NX``) in SI units, a step accepted when ``err <= 1``, the next one
 Eq. (4.13) ``h min(10, max(0.2, 0.9 err^(-1/5)))`` (at most ``h`` right after a
 rejection). The steps land on every tick: the remaining part of the tick is split into
-``ceil(rest / h)`` equal steps (the inputs, held over the tick, do not jump inside a step); the proposed step is carried to
-the next tick (state ``aux``). The smallest step is ``dt / max_substeps``: a step there is
+``ceil(rest / h)`` equal steps (the inputs, held over the tick, do not jump inside a
+step); the proposed step is carried to the next tick (state ``aux``). The smallest step is ``dt / max_substeps``: a step there is
 accepted even above the tolerance and counted (``aux``). Contact onsets and ends are located
 as for RK4 (the accepted step redone up to the crossing, the modes held over a step) but to
 ``|r^2 - c_b^2| <= 1e-12 c_b^2`` by the Illinois variant of regula falsi (up to 16 partial
