@@ -19,22 +19,23 @@ is kept as a running maximum (output ``err_m``).
 ``method = "adaptive"`` (layout field ``method`` 1) integrates the tick instead by the
 Dormand & Prince (1980) 5(4) pair (Hairer, Norsett & Wanner (1993), *Solving Ordinary
 Differential Equations I*, Sect. II.5 Table 5.2; the 5th-order solution kept, local
-extrapolation) with the step-size control of Sect. II.4: the error norm Eq. (4.11)
-``err = sqrt(mean((y5 - y4)_i / sc_i)^2)``, ``sc_i = atol + rtol max(|x0_i|, |x1_i|)`` over
-the integrated states (``NX``) in SI units, a step accepted when ``err <= 1``, the next one
-Eq. (4.13) ``h min(10, max(0.2, 0.9 err^(-1/5)))`` (at most ``h`` right after a
-rejection). The steps land on every tick: the remaining part of the tick is split into
-``ceil(rest / h)`` equal steps (the inputs, held over the tick, do not jump inside a
-step); the proposed step is carried to the next tick (state ``aux``). The smallest step is ``dt / max_substeps``: a step there is
-accepted even above the tolerance and counted (``aux``). Contact onsets and ends are located
-as for RK4 (the accepted step redone up to the crossing, the modes held over a step) but to
-``|r^2 - c_b^2| <= 1e-12 c_b^2`` by the Illinois variant of regula falsi (up to 16 partial
-steps: the adaptive steps are long, up to a tick in free flight, and the located time sets
-the force's switch); the steps after a crossing are error-controlled again. Its estimate
-``err_m`` is the embedded ``|y5 - y4|`` of the plane displacements summed over a tick's
-steps (an estimate of the 4th-order solution's error, so pessimistic for the 5th-order one
-kept), the run's largest. The block counts its right-hand-side evaluations (``aux``, read by
-:func:`amblab.studies.drop_reference.integration_counts`) for either method.
+extrapolation) with the step-size control of Sect. II.4: the error norm Eq. (4.11) ``err =
+sqrt(mean((y5 - y4)_i / sc_i)^2)``, ``sc_i = atol + rtol max(|x0_i|, |x1_i|)`` over the
+integrated states (``NX``) in SI units, a step accepted when ``err <= 1``, the next one Eq.
+(4.13) ``h min(10, max(0.2, 0.9 err^(-1/5)))`` (at most ``h`` right after a rejection). The
+steps land on every tick: the remaining part of the tick is split into ``ceil(rest / h)``
+equal steps (the inputs, held over the tick, do not jump inside a step); the proposed step
+is carried to the next tick (state ``aux``). The smallest step is ``dt / max_substeps``: a
+step there is accepted even above the tolerance and counted (``aux``). Contact onsets and
+ends are located as for RK4 (the accepted step redone up to the crossing, the modes held
+over a step) but to ``|r^2 - c_b^2| <= 1e-12 c_b^2`` by the Illinois variant of regula falsi
+(up to 16 partial steps: the adaptive steps are long, up to a tick in free flight, and the
+located time sets the force's switch); the steps after a crossing are error-controlled
+again. Its estimate ``err_m`` is the embedded ``|y5 - y4|`` of the plane displacements
+summed over a tick's steps (an estimate of the 4th-order solution's error, so pessimistic
+for the 5th-order one kept), the run's largest. The block counts its right-hand-side
+evaluations (``aux``, read by :func:`amblab.studies.drop_reference.integration_counts`) for
+either method.
 
 Certification and the python-control twin take the linearized block (``active = 0``): the
 forces ``k_i i + k_x s`` about the centred rotor at bias, linear coils, no saturation, no
