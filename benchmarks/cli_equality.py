@@ -166,7 +166,8 @@ def _diff_json(x, y, path: str = "") -> list[str]:
     if isinstance(x, list) and isinstance(y, list):
         if len(x) != len(y):
             return [path]
-        return [p for i, (u, v) in enumerate(zip(x, y)) for p in _diff_json(u, v, f"{path}[{i}]")]
+        return [p for i, (u, v) in enumerate(zip(x, y, strict=True))
+                for p in _diff_json(u, v, f"{path}[{i}]")]
     if isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y):
         return []
     return [] if x == y and type(x) is type(y) else [path]
