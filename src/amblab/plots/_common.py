@@ -140,14 +140,17 @@ def _pixels(ax) -> int:
 
 
 def _draw_trace(ax, t: np.ndarray, y: np.ndarray, color: str, lw: float, label=None, *,
-                channel: int | None = None, factor: float = 1.0) -> None:
+                channel: int | None = None, factor: float = 1.0, env=None) -> None:
     """A trace, as a min/max band (one bin per pixel column) when it has more samples than
     the axes have pixels.
 
     ``y`` an array; or, with ``t`` a lazy series of a long run's file, the series whose
     channel ``channel`` (None: a 1-D series) is drawn times ``factor`` (> 0), read by parts
-    (:mod:`amblab.plots._series`: the same envelope)."""
-    if is_lazy(t):
+    (:mod:`amblab.plots._series`: the same envelope); ``env``: that channel's envelope
+    already read (:func:`amblab.plots._series.envelopes`, for this axes' pixels)."""
+    if is_lazy(t) and env is not None:
+        env = (env[0], env[1] * factor, env[2] * factor)
+    elif is_lazy(t):
         env = envelope(t, y, channel, _pixels(ax))
         if env is None:
             t, y = column(t, None), column(y, channel) * factor

@@ -18,7 +18,8 @@ import numpy as np
 
 from ..analysis.series import block_rows, is_lazy, length, rows
 
-__all__ = ["absmax", "envelope", "column", "every", "mean_abs", "is_lazy"]
+__all__ = ["absmax", "envelope", "envelopes", "envelope_absmax", "column", "every",
+           "mean_abs", "is_lazy"]
 
 
 def _parts(n0: int, n1: int, align: int = 1):
@@ -55,6 +56,22 @@ def envelope(t, x, j: int | None, points: int
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """:func:`~amblab.plots._common._minmax_envelope` of channel ``j`` of a lazy series (the
     same bins, the same numbers), by parts; ``None`` if it is short enough to draw."""
+    env = envelopes(t, x, points)
+    if env is None:
+        return None
+    edges, lo, hi = env
+    return (edges, lo, hi) if j is None else (edges, lo[:, j], hi[:, j])
+
+
+def envelopes(t, x, points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """:func:`envelope` of every channel of ``x`` at once, in one walk of the file:
+    ``(edges, lo, hi)`` with ``lo``, ``hi`` of shape ``(bins + 1, width)`` (``(bins + 1,)``
+    for a 1-D series); ``None`` if the series is short enough to draw.
+
+    The min and max of each bin and channel are those of the channel alone (exact), so
+    every channel's envelope is the one :func:`envelope` reads; a series of a file is
+    decompressed once for all its channels instead of once per channel.
+    """
     n = length(x)
     if n <= 2 * points:
         return None
@@ -62,18 +79,27 @@ def envelope(t, x, j: int | None, points: int
     m = (n // k) * k
     lo, hi, edges = [], [], []
     for a, b in _parts(0, m, k):
-        blk = column(x, j, a, b).reshape(-1, k)
+        blk = rows(x, a, b)
+        blk = blk.reshape(-1, k, *blk.shape[1:])
         lo.append(blk.min(axis=1))
         hi.append(blk.max(axis=1))
         edges.append(column(t, None, a, b)[::k])
     lo, hi = np.concatenate(lo), np.concatenate(hi)
     te = np.concatenate(edges)
     if m < n:  # a last, shorter bin (whose edge t[m] is a multiple of k too)
-        tail = column(x, j, m, n)
-        lo, hi = np.append(lo, tail.min()), np.append(hi, tail.max())
+        tail = rows(x, m, n)
+        lo = np.concatenate([lo, tail.min(axis=0)[None]])
+        hi = np.concatenate([hi, tail.max(axis=0)[None]])
         te = np.append(te, column(t, None, m, m + 1))
     edges = np.append(te, column(t, None, n - 1, n))
-    return edges, np.append(lo, lo[-1]), np.append(hi, hi[-1])
+    return edges, np.concatenate([lo, lo[-1:]]), np.concatenate([hi, hi[-1:]])
+
+
+def envelope_absmax(env: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+    """Largest ``|x|`` of each channel from its :func:`envelopes` (every sample is in a
+    bin, so the largest of the bins' ``|min|`` and ``|max|`` is :func:`absmax`)."""
+    _, lo, hi = env
+    return np.maximum(np.max(np.abs(lo), axis=0), np.max(np.abs(hi), axis=0))
 
 
 def every(x, step: int, a: int, b: int, j: int | None = None) -> np.ndarray:

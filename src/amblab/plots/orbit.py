@@ -103,14 +103,20 @@ def _largest(res: RunLike, plane: BearingPlane, a: int, b: int) -> tuple[float, 
 
 
 def _every(res: RunLike, plane: BearingPlane, a: int, b: int, step: int
-           ) -> tuple[np.ndarray, np.ndarray]:
-    """The plane's ``x``, ``y`` at rows ``a, a + step, ...`` below ``b`` (by parts)."""
+           ) -> tuple[np.ndarray, np.ndarray, tuple[float, float, float]]:
+    """The plane's ``x``, ``y`` at rows ``a, a + step, ...`` below ``b`` and its
+    :func:`_largest` over rows ``a .. b - 1``, in one walk (by parts)."""
     xs, ys = [], []
+    best = (-1.0, 0.0, 0.0)
     for p, q in _parts(res, a, b, step):
         x, y = plane.evaluate(res.signals, res.channels, slice(p, q))
         xs.append(x[::step])
         ys.append(y[::step])
-    return np.concatenate(xs), np.concatenate(ys)
+        r = np.hypot(x, y)
+        k = int(np.argmax(r))
+        if r[k] > best[0]:  # the first sample reaching the largest, whatever the parts
+            best = (float(r[k]), float(x[k]), float(y[k]))
+    return np.concatenate(xs), np.concatenate(ys), best
 
 
 def orbit_size(results: RunLike) -> tuple[float, float]:
@@ -129,23 +135,30 @@ def draw_orbit(fig: Figure, results: RunLike, plane: BearingPlane, unit: str = "
     nw = len(results.windows)
     axes = fig.subplots(math.ceil(nw / 3), min(nw, 3), squeeze=False).ravel()
     top = 0.0
-    for res, p, _ in runs:
-        top = max(top, _largest(res, p, 0, len(res.time_s))[0])
+    walks = {}  # (run, window) -> (span, (xs, ys, largest)): one walk of each window
+    for i, (res, p, _) in enumerate(runs):
+        n, whole = len(res.time_s), None
+        for w in results.windows:
+            win = next((v for v in res.windows if v.name == w.name), None)
+            if win is None:
+                continue
+            span, _ = res.window_span(win)
+            step = max(1, (span.stop - span.start) // _MAX_ORBIT_POINTS)
+            walks[i, w.name] = span, _every(res, p, span.start, span.stop, step)
+            if span.start == 0 and span.stop == n:  # the record: its largest is read
+                whole = walks[i, w.name][1][2]
+        top = max(top, (whole or _largest(res, p, 0, n))[0])
     clearance = plane.clearance_m if unit == "m" else None
     zoom = clearance is not None and top < _ZOOM_BELOW * clearance
     factor, shown = si_scale(top if zoom or clearance is None else clearance, unit)
     for ax, w in zip(axes, results.windows, strict=False):
         dmax = []
         for i, (res, p, ls) in enumerate(runs):
-            win = next((v for v in res.windows if v.name == w.name), None)
-            if win is None:
+            if (i, w.name) not in walks:
                 continue
-            span, _ = res.window_span(win)
-            step = max(1, (span.stop - span.start) // _MAX_ORBIT_POINTS)
-            xs, ys = _every(res, p, span.start, span.stop, step)
+            span, (xs, ys, (rk, xk, yk)) = walks[i, w.name]
             ax.plot(xs * factor, ys * factor, ls=ls, lw=0.7,
                     color=_COLORS[i], label=_label(res, "run"))
-            rk, xk, yk = _largest(res, p, span.start, span.stop)
             ax.plot(xk * factor, yk * factor, "o", ms=5, color=_COLORS[i], mfc="none",
                     label="D_max" if i == 0 else None)
             stop = (res.meta or {}).get("stopped") or {}

@@ -87,27 +87,34 @@ def _draw_spectra(fig: Figure, results: RunLike, signal: str) -> None:
 
 
 #: a lazy series' spectrum over at most this many samples is the exact one of the span (one
-#: channel at a time: about 30 bytes per sample); a longer span is cut into the fewest
+#: span read once for every channel: about 8 bytes per sample and channel, and 30 per sample for
+#: the transform of one channel); a longer span is cut into the fewest
 #: equal segments of at most this many samples, and their power spectra averaged
 EXACT_SPECTRUM_ROWS = 1 << 21
 
 
-def _channel_spectrum(x, j: int, a: int, b: int, w: np.ndarray, dt: float) -> np.ndarray:
-    """:func:`~amblab.analysis.spectrum.amplitude_spectrum` (Hann) of channel ``j`` over rows
-    ``a .. b - 1`` of a lazy series (the same numbers), with the window ``w`` of that length:
-    the channel read by parts into one array, weighted and transformed in place."""
-    col = np.empty(b - a)
+def _segment_spectra(x, a: int, b: int, w: np.ndarray, width: int) -> np.ndarray:
+    """:func:`~amblab.analysis.spectrum.amplitude_spectrum` (Hann) of every channel over rows
+    ``a .. b - 1`` of a lazy series (the same numbers), with the window ``w`` of that length,
+    ``(bins, width)``: the span read by parts once (a file's chunk holds every channel: one
+    decompression for all of them), then each channel weighted and transformed alone."""
+    cols = np.empty((width, b - a))  # channel by channel, contiguous
     for p, blk in blocks(x, a, b):
-        col[p - a:p - a + blk.shape[0]] = blk.reshape(blk.shape[0], -1)[:, j]
-    if not np.all(np.isfinite(col)):
+        cols[:, p - a:p - a + blk.shape[0]] = blk.reshape(blk.shape[0], -1).T
+    if not np.all(np.isfinite(cols)):
         raise SignalError("x contains NaN or inf")
-    col *= w
-    amp = np.abs(np.fft.rfft(col))
-    del col
-    amp /= w.sum()
-    stop = amp.shape[0] - 1 if (b - a) % 2 == 0 else amp.shape[0]
-    amp[1:stop] *= 2.0  # the negative frequencies folded (amplitude_spectrum)
-    return amp
+    out = None
+    for j in range(width):
+        col = cols[j]
+        col *= w
+        amp = np.abs(np.fft.rfft(col))
+        amp /= w.sum()
+        stop = amp.shape[0] - 1 if (b - a) % 2 == 0 else amp.shape[0]
+        amp[1:stop] *= 2.0  # the negative frequencies folded (amplitude_spectrum)
+        if out is None:
+            out = np.empty((amp.shape[0], width))
+        out[:, j] = amp
+    return out
 
 
 def _lazy_spectra(x, span: slice, dt: float, width: int
@@ -121,18 +128,14 @@ def _lazy_spectra(x, span: slice, dt: float, width: int
     seg = n // k
     w = _window("hann", seg)
     f_hz = np.fft.rfftfreq(seg, dt)
-    out = np.empty((f_hz.size, width))
-    for j in range(width):
-        if k == 1:
-            out[:, j] = _channel_spectrum(x, j, span.start, span.stop, w, dt)
-            continue
-        power = np.zeros(f_hz.size)
-        for s in range(k):
-            a = span.start + s * seg
-            power += _channel_spectrum(x, j, a, a + seg, w, dt) ** 2
-        out[:, j] = np.sqrt(power / k)
-    note = "" if k == 1 else f", rms of {k} spectra of {seg * dt:.4g} s"
-    return f_hz, out, note
+    if k == 1:
+        return f_hz, _segment_spectra(x, span.start, span.stop, w, width), ""
+    power = np.zeros((f_hz.size, width))
+    for s in range(k):
+        a = span.start + s * seg
+        power += _segment_spectra(x, a, a + seg, w, width) ** 2
+    out = np.sqrt(power / k)
+    return f_hz, out, f", rms of {k} spectra of {seg * dt:.4g} s"
 
 
 _FLOOR_PERCENTILE = 5.0  # the spectrum's floor: this percentile of its drawn bins [dB]

@@ -16,6 +16,7 @@ from ._common import (
     _draw_trace,
     _figure_legend,
     _new_figure,
+    _pixels,
     _save,
     _shade_windows,
     _time_size,
@@ -23,7 +24,7 @@ from ._common import (
     _window_color,
     si_scale,
 )
-from ._series import absmax, column, is_lazy, mean_abs
+from ._series import absmax, column, envelope_absmax, envelopes, is_lazy, mean_abs
 
 __all__ = ["plot_time_traces", "plot_zoom", "plot_speed"]
 
@@ -37,11 +38,16 @@ def _draw_time_traces(fig: Figure, results: RunLike, signal: str) -> None:
     axes = fig.subplots(width + 1, 1, sharex=True, squeeze=False)[:, 0]
     limited = False
     lazy = is_lazy(x)  # a long run's file: read by parts (the same envelope)
+    # a long run: every channel's envelope in one walk of the file, its largest |x| from it
+    # (the axes share their width: the same bins for each)
+    env = envelopes(t, x, _pixels(axes[0])) if lazy else None
     for j, ax in enumerate(axes[:-1]):
         ch, unit = results.channels[signal][j], results.units[signal][j]
-        factor, shown_unit = si_scale(absmax(x, j), unit)
+        top = absmax(x, j) if env is None else float(envelope_absmax(env)[j])
+        factor, shown_unit = si_scale(top, unit)
         if lazy:
-            _draw_trace(ax, t, x, _TRACE_COLOR, 0.8, channel=j, factor=factor)
+            _draw_trace(ax, t, x, _TRACE_COLOR, 0.8, channel=j, factor=factor,
+                        env=None if env is None else (env[0], env[1][:, j], env[2][:, j]))
         else:
             _draw_trace(ax, t, x[:, j] * factor, _TRACE_COLOR, 0.8)
         _shade_windows(ax, results, label=(j == 0))

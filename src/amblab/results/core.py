@@ -234,12 +234,18 @@ class Results:
         """Raise :class:`~amblab.errors.SignalError` if any recorded value is NaN or inf.
 
         The message names the signal, the channel, how many values and the first time [s].
+        A lazy Results reads a file opened read-only: once checked it is not read again for
+        this (the summary and the figures of a long run each asked for a walk of the file).
         """
         from ..analysis.streaming import check_finite_blocks
 
         if not self.lazy:  # a file amblab wrote was checked as it was written
             self._validate()
+        elif self.__dict__.get("_finite_checked"):
+            return
         check_finite_blocks(self)  # by blocks, arrays or the file
+        if self.lazy:
+            self.__dict__["_finite_checked"] = True
 
     @property
     def lazy(self) -> bool:
