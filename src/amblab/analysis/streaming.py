@@ -25,9 +25,10 @@ import numpy as np
 
 from ..errors import SignalError
 from .harmonics import _MAX_CONDITION, _SAMPLES_PER_PARAMETER, _TWO_PI, _check_orders
-from .series import blocks, length, rows
+from .series import block_rows, blocks, length, rows
 
-__all__ = ["window_stats", "mean_blocks", "check_finite_blocks", "harmonics_blocks"]
+__all__ = ["window_stats", "window_stats_all", "mean_blocks", "check_finite_blocks",
+           "harmonics_blocks"]
 
 
 def _blocks(series, span: slice):
@@ -43,30 +44,27 @@ def mean_blocks(series, span: slice) -> float:
     return total / (span.stop - span.start)
 
 
-def harmonics_blocks(pairs, n: int, orders, width: int) -> np.ndarray:
-    """Complex amplitudes ``C_n`` (orders, width) from ``(x_block, theta_block)`` pairs.
+def _design(th: np.ndarray, o: np.ndarray, n_par: int) -> np.ndarray:
+    """The rows of the harmonic fit's design matrix ``M`` at the angles ``th``:
+    ``[1, cos(n theta), -sin(n theta), ...]`` (the columns of :func:`harmonics`)."""
+    phase = np.outer(th, o)
+    m = np.empty((th.size, n_par))
+    m[:, 0] = 1.0
+    m[:, 1::2] = np.cos(phase)
+    m[:, 2::2] = -np.sin(phase)
+    return m
 
-    The fit of :func:`amblab.analysis.harmonics.harmonics` (with the constant), by the
-    normal equations summed over the blocks; the same errors (too few samples, orders that
-    cannot be separated: condition number of the design matrix above 1e3).
-    """
-    o = _check_orders(orders)
-    n_par = 2 * o.size + 1
+
+def _check_fit_length(n: int, n_par: int) -> None:
     if n < _SAMPLES_PER_PARAMETER * n_par:
         raise SignalError(f"window of {n} samples is too short to fit {n_par} parameters "
                           f"(at least {_SAMPLES_PER_PARAMETER * n_par} samples are needed)")
-    gram = np.zeros((n_par, n_par))
-    rhs = np.zeros((n_par, width))
-    th_lo, th_hi = np.inf, -np.inf
-    for x, th in pairs:
-        phase = np.outer(th, o)
-        m = np.empty((th.size, n_par))
-        m[:, 0] = 1.0
-        m[:, 1::2] = np.cos(phase)
-        m[:, 2::2] = -np.sin(phase)
-        gram += m.T @ m
-        rhs += m.T @ x
-        th_lo, th_hi = min(th_lo, float(th.min())), max(th_hi, float(th.max()))
+
+
+def _solve(gram: np.ndarray, rhs: np.ndarray, o: np.ndarray, n: int, th_lo: float,
+           th_hi: float) -> np.ndarray:
+    """``C_n`` from the summed normal equations; refuses a fit whose design matrix has a
+    condition number above 1e3 (``sqrt`` of the Gram matrix's)."""
     ev = np.linalg.eigvalsh(gram)  # squared singular values of M
     if ev[0] <= 0 or np.sqrt(ev[-1] / ev[0]) > _MAX_CONDITION:
         cond = np.inf if ev[0] <= 0 else float(np.sqrt(ev[-1] / ev[0]))
@@ -78,35 +76,92 @@ def harmonics_blocks(pairs, n: int, orders, width: int) -> np.ndarray:
     return coef[1::2] + 1j * coef[2::2]
 
 
+def harmonics_blocks(pairs, n: int, orders, width: int) -> np.ndarray:
+    """Complex amplitudes ``C_n`` (orders, width) from ``(x_block, theta_block)`` pairs.
+
+    The fit of :func:`amblab.analysis.harmonics.harmonics` (with the constant), by the
+    normal equations summed over the blocks; the same errors (too few samples, orders that
+    cannot be separated: condition number of the design matrix above 1e3).
+    """
+    o = _check_orders(orders)
+    n_par = 2 * o.size + 1
+    _check_fit_length(n, n_par)
+    gram = np.zeros((n_par, n_par))
+    rhs = np.zeros((n_par, width))
+    th_lo, th_hi = np.inf, -np.inf
+    for x, th in pairs:
+        m = _design(th, o, n_par)
+        gram += m.T @ m
+        rhs += m.T @ x
+        th_lo, th_hi = min(th_lo, float(th.min())), max(th_hi, float(th.max()))
+    return _solve(gram, rhs, o, n, th_lo, th_hi)
+
+
 def window_stats(res, name: str, span: slice, reason: str | None):
     """RMS, peak, harmonics (or None) and the harmonics note of one signal over ``span``.
 
     What :meth:`amblab.results.Results.summary` computes from the window's arrays, read
-    block by block from a lazy Results.
+    block by block from a lazy Results (:func:`window_stats_all` of one signal).
     """
-    x_series = res.signals[name]
-    width = x_series.shape[1]
+    return window_stats_all(res, [name], span, reason)[name]
+
+
+def window_stats_all(res, names, span: slice, reason: str | None) -> dict:
+    """:func:`window_stats` of every signal in ``names`` over ``span``, in one walk.
+
+    Each block of the window is read once per signal (and the angle once): its sum of
+    squares, peak and the right-hand side of the harmonic fit together, the design matrix
+    and its Gram matrix once for all signals (they depend on the angle only). The same
+    blocks and the same operations in the same order as a walk per signal: the same
+    numbers, bit for bit, with a third of the reads and of the trigonometry for three
+    signals.
+
+    Returns
+    -------
+    dict
+        name -> ``(rms (width,), peak (width,), C (orders, width) or None, note)``.
+    """
     n = span.stop - span.start
-    sq = np.zeros(width)
-    pk = np.zeros(width)
-
-    def walk():
-        theta = res.theta_rad
-        for a, x in _blocks(x_series, span):
-            th = rows(theta, a, a + x.shape[0])
-            yield x, th
-
-    c, note = None, reason
-    for _, x in _blocks(x_series, span):
-        sq += np.sum(x * x, axis=0)
-        pk = np.maximum(pk, np.max(np.abs(x), axis=0))
-    if reason is None:  # a second walk: one block in memory
+    series = {k: res.signals[k] for k in names}
+    widths = {k: v.shape[1] for k, v in series.items()}
+    sq = {k: np.zeros(w) for k, w in widths.items()}
+    pk = {k: np.zeros(w) for k, w in widths.items()}
+    fit, note = reason is None, reason
+    if fit:
+        o = _check_orders(res.orders)
+        n_par = 2 * o.size + 1
         try:
-            c = harmonics_blocks(walk(), n, res.orders, width)
+            _check_fit_length(n, n_par)
         except SignalError as exc:
-            note = f"harmonics could not be fitted: {exc}"
-            c = None
-    return np.sqrt(sq / n), pk, c, note
+            fit, note = False, f"harmonics could not be fitted: {exc}"
+    if fit:
+        gram = np.zeros((n_par, n_par))
+        rhs = {k: np.zeros((n_par, w)) for k, w in widths.items()}
+        th_lo, th_hi = np.inf, -np.inf
+    size = block_rows()
+    for a in range(span.start, span.stop, size):
+        b = min(span.stop, a + size)
+        if fit:
+            th = rows(res.theta_rad, a, b)
+            m = _design(th, o, n_par)
+            gram += m.T @ m
+            th_lo, th_hi = min(th_lo, float(th.min())), max(th_hi, float(th.max()))
+        for k, x_series in series.items():
+            x = rows(x_series, a, b)
+            sq[k] += np.sum(x * x, axis=0)
+            pk[k] = np.maximum(pk[k], np.max(np.abs(x), axis=0))
+            if fit:
+                rhs[k] += m.T @ x
+    out = {}
+    for k in names:
+        c, why = None, note
+        if fit:
+            try:
+                c = _solve(gram, rhs[k], o, n, th_lo, th_hi)
+            except SignalError as exc:
+                why = f"harmonics could not be fitted: {exc}"
+        out[k] = (np.sqrt(sq[k] / n), pk[k], c, why)
+    return out
 
 
 def check_finite_blocks(res) -> None:

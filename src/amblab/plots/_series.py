@@ -18,7 +18,7 @@ import numpy as np
 
 from ..analysis.series import block_rows, is_lazy, length, rows
 
-__all__ = ["absmax", "envelope", "envelopes", "envelope_absmax", "column", "every",
+__all__ = ["abs_range", "absmax", "envelope", "envelopes", "envelope_absmax", "column", "every",
            "mean_abs", "is_lazy"]
 
 
@@ -42,6 +42,21 @@ def absmax(x, j: int | None, a: int = 0, b: int | None = None) -> float:
     if not is_lazy(x):
         return float(np.max(np.abs(column(x, j, a, b))))
     return max(float(np.max(np.abs(column(x, j, p, q)))) for p, q in _parts(a, b))
+
+
+def abs_range(x, nonzero: bool = False) -> tuple[float, float] | None:
+    """Smallest and largest ``|x|`` of a 1-D series (``nonzero``: of its values that are not
+    0), by parts for a lazy series (min and max are exact whatever the parts); None when
+    no value is left."""
+    lo, hi = math.inf, -math.inf
+    parts = _parts(0, length(x)) if is_lazy(x) else [(0, length(x))]
+    for a, b in parts:
+        v = np.abs(column(x, None, a, b) if is_lazy(x) else np.asarray(x[a:b], float))
+        if nonzero:
+            v = v[v > 0]
+        if v.size:
+            lo, hi = min(lo, float(np.min(v))), max(hi, float(np.max(v)))
+    return None if hi < 0 else (lo, hi)
 
 
 def mean_abs(x, a: int, b: int) -> float:

@@ -26,6 +26,7 @@ from matplotlib.transforms import blended_transform_factory
 from ..analysis.iso import ISO_ZONE_BOUNDARIES
 from ..analysis.spectrum import to_db
 from ._common import RunLike, _figure_legend, _title
+from ._series import abs_range
 
 __all__ = ["draw_sensitivity", "draw_bode_controller", "draw_nyquist", "has_loop",
            "loop_size"]
@@ -54,8 +55,10 @@ def loop_size(results: RunLike) -> tuple[float, float]:
 
 
 def _speed_range(results: RunLike) -> tuple[float, float]:
-    sp = np.abs(np.asarray(results.speed_hz, float))
-    return float(sp.min()), float(sp.max())
+    lo_hi = abs_range(results.speed_hz)  # by parts for a long run's file
+    if lo_hi is None:
+        raise ValueError("zero-size array to reduction operation minimum which has no identity")
+    return lo_hi
 
 
 def _mark_harmonics(ax, results: RunLike, f_max: float, top: bool) -> None:

@@ -25,6 +25,7 @@ from ..analysis.harmonics import harmonics
 from ..analysis.spectrum import to_db
 from ..errors import SignalError
 from ._common import RunLike, _figure_legend, _title, si_scale
+from ._series import abs_range
 
 __all__ = ["speed_changes", "order_tracks", "order_segments", "draw_run_up",
            "draw_spectrogram", "run_up_size", "spectrogram_size"]
@@ -37,11 +38,10 @@ _CHANNEL_STYLES = ["-", "--", "-.", ":"]
 def speed_changes(results: RunLike) -> bool:
     """True for a run whose rotating speed changes by more than 5 % over at least 20
     revolutions (a start from standstill to one speed is not a run-up)."""
-    sp = np.abs(np.asarray(results.speed_hz, float))
-    sp = sp[sp > 0]
-    if sp.size == 0:
+    rng = abs_range(results.speed_hz, nonzero=True)  # by parts for a long run's file
+    if rng is None:
         return False
-    lo, hi = float(np.min(sp)), float(np.max(sp))
+    lo, hi = rng
     revs = abs(float(results.theta_rad[-1] - results.theta_rad[0])) / (2 * math.pi)
     return hi > 0 and (hi - lo) > 0.05 * hi and revs >= 20
 

@@ -467,16 +467,19 @@ class Results:
         else:
             entry["whole_revolutions"] = None
             entry["harmonics_note"] = reason
-        entry["signals"] = {name: self._signal_summary(name, span, reason)
+        from ..analysis.streaming import window_stats_all
+
+        # RMS, peak, harmonics of every summarized signal in one walk by blocks (of the file
+        # for a lazy Results)
+        stats = window_stats_all(self, list(self.summarized), span, reason)
+        entry["signals"] = {name: self._signal_summary(name, stats[name])
                             for name in self.summarized}
         return entry
 
-    def _signal_summary(self, name: str, span: slice, reason: str | None) -> dict[str, Any]:
-        """RMS, peak and harmonics of each channel of one signal over a window's span."""
-        from ..analysis.streaming import window_stats
-
-        # RMS, peak, harmonics by blocks (of the file for a lazy Results)
-        r, p, c, note = window_stats(self, name, span, reason)
+    def _signal_summary(self, name: str, stats: tuple) -> dict[str, Any]:
+        """RMS, peak and harmonics of each channel of one signal over a window's span
+        (``stats``: :func:`amblab.analysis.streaming.window_stats_all`'s entry)."""
+        r, p, c, note = stats
         chans: dict[str, Any] = {}
         for j, (ch, unit) in enumerate(zip(self.channels[name], self.units[name],
                                            strict=True)):

@@ -70,8 +70,9 @@ def pack_chunk(block: np.ndarray, rows: int, level: int, codec: ModuleType = zli
         float64 rows of the chunk.
     rows : int
         Rows per chunk of the dataset.
-    level : int
-        zlib level (ISA-L's levels are 0 to 3: a higher one is taken as 3).
+    level : int or None
+        zlib level (ISA-L's levels are 0 to 3: a higher one is taken as 3); None: a dataset
+        without filters, the chunk's bytes as they are.
     codec : module
         :func:`deflate_codec`'s ``zlib`` or ``isal.isal_zlib``.
     """
@@ -79,6 +80,8 @@ def pack_chunk(block: np.ndarray, rows: int, level: int, codec: ModuleType = zli
     if a.shape[0] < rows:
         a = np.concatenate([a, np.zeros((rows - a.shape[0], *a.shape[1:]))])
     a = np.ascontiguousarray(a)
+    if level is None:
+        return a.tobytes()
     shuffled = a.view(np.uint8).reshape(-1, a.itemsize).T.tobytes()
     if codec is not zlib:
         level = min(int(level), 3)
@@ -95,17 +98,20 @@ class ChunkWriter:
         (the whole width), filters shuffle then gzip.
     rows : int
         Rows per chunk.
-    level : int
-        gzip level (the datasets' ``compression_opts``).
+    level : int, None or dict
+        gzip level (the datasets' ``compression_opts``); None: datasets without filters;
+        a dict: name -> level or None, dataset by dataset.
     workers : int
         Compression threads.
     codec : {"auto", "isal", "zlib"}
         The deflate writer (:func:`deflate_codec`).
     """
 
-    def __init__(self, datasets: dict, rows: int, level: int, workers: int = 2,
+    def __init__(self, datasets: dict, rows: int, level: int | None | dict, workers: int = 2,
                  codec: str = "auto") -> None:
-        self.ds, self.rows, self.level = datasets, int(rows), int(level)
+        self.ds, self.rows = datasets, int(rows)
+        self.levels = (dict(level) if isinstance(level, dict)
+                       else {k: level for k in datasets})
         self.codec = deflate_codec(codec)
         self._pool = ThreadPoolExecutor(max_workers=workers)
         self._workers = workers
@@ -136,7 +142,7 @@ class ChunkWriter:
             rest = whole[m:]
             self._buf[k] = [rest] if rest.shape[0] else []
             futures[k] = self._pool.submit(pack_chunk, np.array(whole[:m]), self.rows,
-                                           self.level, self.codec)
+                                           self.levels[k], self.codec)
         self._held -= m
         self._pending.append((self._next_chunk, m, futures))
         self._next_chunk += 1

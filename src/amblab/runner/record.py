@@ -7,7 +7,8 @@ a :class:`amblab.results.recorder.Recorder`. Where the recorded series go:
 - in memory (arrays) when the run is short: ``stream=None`` and at most
   :data:`STREAM_ABOVE_TICKS` ticks, or ``stream=False``;
 - otherwise to a temporary HDF5 file (``$AMBLAB_TMPDIR`` or the system's temporary
-  directory; the results layout, chunked and gzip compressed), read back lazily
+  directory; the results layout, chunked, the signals gzip compressed only with
+  ``[simulation] compress = true``: :class:`amblab.results.recorder.Recorder`), read back lazily
   (:mod:`amblab.results.lazy`) and removed with the last ``Results`` reading it;
   :func:`amblab.write_results` copies it into the output directory.
 
@@ -62,18 +63,22 @@ class RecordPlan:
         Sample time [s].
     to_file : bool
         Record to a temporary file (:func:`use_stream`).
+    compress : bool
+        gzip the recorded signals in the file (``[simulation] compress``).
     """
 
     recording: RecordSpec
     n_steps: int
     dt_s: float
     to_file: bool
+    compress: bool = False
 
     @classmethod
     def of(cls, scn, stream: bool | None) -> RecordPlan:
         """The plan of a :class:`~amblab.scenario.Scenario`'s run (``stream`` as for
         :func:`record_run`'s callers: None, a long run records to a file)."""
-        return cls(scn.recording, scn.n_steps, scn.dt_s, use_stream(scn, stream))
+        return cls(scn.recording, scn.n_steps, scn.dt_s, use_stream(scn, stream),
+                   bool(getattr(scn, "compress", False)))
 
 
 @dataclass
@@ -147,7 +152,8 @@ def record_run(plan: RecordPlan, loop, record: list[str], channels: dict, units:
     try:
         rec = Recorder(spec, record, channels, units, dt, h5=f,
                        buffer_rows=buffer_rows or BUFFER_ROWS,
-                       n_rows_total=None if to_file else spec.n_kept(n, dt))
+                       n_rows_total=None if to_file else spec.n_kept(n, dt),
+                       compress=plan.compress)
 
         def source(k0: int, k1: int) -> Chunk:
             if inputs is not None:
