@@ -61,3 +61,35 @@ def test_auto_takes_isal_when_installed_and_unknown_codec_refused():
     assert deflate_codec("zlib") is zlib
     with pytest.raises(ConfigError, match="codec"):
         deflate_codec("lzf")
+
+
+@pytest.mark.parametrize("compress", [False, True])
+def test_recorder_stores_signals_plain_unless_compress(tmp_path, compress):
+    """A recording's signals without filters by default (``[simulation] compress`` off, as a
+    run written at its end), shuffle + gzip with it; time, speed and angle gzip'd either way;
+    the rows read back through HDF5 are the ticks given, bit for bit."""
+    from amblab.results.recorder import Recorder
+    from amblab.scenario.recording import RecordSpec
+
+    rng = np.random.default_rng(5)
+    n, dt = 2500, 1e-4
+    y = rng.standard_normal((n, 2))
+    theta = np.cumsum(np.full(n, 2 * np.pi * 200.0 * dt))
+    path = tmp_path / "rec.h5"
+    with h5py.File(path, "w") as f:
+        rec = Recorder(RecordSpec(), ["y"], {"y": ["a", "b"]}, {"y": ["m", "m"]}, dt, h5=f,
+                       buffer_rows=256, compress=compress)
+        for k0 in range(0, n, 700):
+            k1 = min(n, k0 + 700)
+            rec.inputs(k0, np.full(k1 - k0, 200.0), theta[k0:k1])
+            rec(k0, k1, {"y": y[k0:k1]})
+        assert rec.close() == n
+    with h5py.File(path, "r") as f:
+        ds = f["signals/y"]
+        assert (ds.compression, ds.shuffle) == (("gzip", True) if compress else (None, False))
+        assert ds.chunks == (256, 2)
+        for name in ("time_s", "speed_hz", "theta_rad"):
+            assert f[name].compression == "gzip"
+        assert np.array_equal(ds[()], y)
+        assert np.array_equal(f["theta_rad"][()], theta)
+        assert np.array_equal(f["time_s"][()], np.arange(n) * dt)
