@@ -98,7 +98,7 @@ def envelopes(t, x, points: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | 
         blk = blk.reshape(-1, k, *blk.shape[1:])
         lo.append(blk.min(axis=1))
         hi.append(blk.max(axis=1))
-        edges.append(column(t, None, a, b)[::k])
+        edges.append(column(t, None, a, b)[::k].copy())  # not a view: the part is freed
     lo, hi = np.concatenate(lo), np.concatenate(hi)
     te = np.concatenate(edges)
     if m < n:  # a last, shorter bin (whose edge t[m] is a multiple of k too)
@@ -125,6 +125,6 @@ def every(x, step: int, a: int, b: int, j: int | None = None) -> np.ndarray:
         return sub if j is None else sub[:, j]
     out = []
     for p, q in _parts(a, b, step):
-        blk = rows(x, p, q)[::step]
-        out.append(blk if j is None else blk.reshape(blk.shape[0], -1)[:, j])
+        blk = rows(x, p, q)[::step]  # copies, not views: each part is freed once read
+        out.append((blk if j is None else blk.reshape(blk.shape[0], -1)[:, j]).copy())
     return np.concatenate(out)

@@ -110,8 +110,8 @@ def _every(res: RunLike, plane: BearingPlane, a: int, b: int, step: int
     best = (-1.0, 0.0, 0.0)
     for p, q in _parts(res, a, b, step):
         x, y = plane.evaluate(res.signals, res.channels, slice(p, q))
-        xs.append(x[::step])
-        ys.append(y[::step])
+        xs.append(x[::step].copy())  # not views: each part is freed once read (an hour's
+        ys.append(y[::step].copy())  # views held every part of the plane: 550 MB)
         r = np.hypot(x, y)
         k = int(np.argmax(r))
         if r[k] > best[0]:  # the first sample reaching the largest, whatever the parts
