@@ -65,9 +65,9 @@ def test_auto_takes_isal_when_installed_and_unknown_codec_refused():
 
 @pytest.mark.parametrize("compress", [False, True])
 def test_recorder_stores_signals_plain_unless_compress(tmp_path, compress):
-    """A recording's signals without filters by default (``[simulation] compress`` off, as a
-    run written at its end), shuffle + gzip with it; time, speed and angle gzip'd either way;
-    the rows read back through HDF5 are the ticks given, bit for bit."""
+    """A recording's series without filters by default (``[simulation] compress`` off, as a
+    run written at its end), shuffle + gzip with it; the rows read back through HDF5 are the
+    ticks given, bit for bit."""
     from amblab.results.recorder import Recorder
     from amblab.scenario.recording import RecordSpec
 
@@ -89,7 +89,7 @@ def test_recorder_stores_signals_plain_unless_compress(tmp_path, compress):
         assert (ds.compression, ds.shuffle) == (("gzip", True) if compress else (None, False))
         assert ds.chunks == (256, 2)
         for name in ("time_s", "speed_hz", "theta_rad"):
-            assert f[name].compression == "gzip"
+            assert f[name].compression == ("gzip" if compress else None)
         assert np.array_equal(ds[()], y)
         assert np.array_equal(f["theta_rad"][()], theta)
         assert np.array_equal(f["time_s"][()], np.arange(n) * dt)

@@ -176,9 +176,9 @@ def test_xu_tables_from_the_file_equal_the_run_in_memory():
 
 
 def test_chunked_file_is_the_usual_results_file(pair, tmp_path):
-    """Same dataset names and attributes as a file written from memory; chunked, the time
-    and angle gzip'd, the signals stored plain as from memory (no ``compress``); xarray reads
-    it; Results.read gives a window; from_hdf5 reads it back."""
+    """Same dataset names and attributes as a file written from memory; chunked, stored
+    plain as from memory (no ``compress``); xarray reads it; Results.read gives a window;
+    from_hdf5 reads it back."""
     mem, chunked, _, _ = pair
     write_results(mem, tmp_path / "mem", plots=False)
     files = write_results(chunked, tmp_path / "chunked", plots=False)
@@ -190,8 +190,7 @@ def test_chunked_file_is_the_usual_results_file(pair, tmp_path):
         for name in ("time_s", "signals/y", "signals/u", "theta_rad"):
             assert dict(fa[name].attrs).keys() == dict(fb[name].attrs).keys()
             assert fb[name].chunks is not None
-            assert fb[name].compression == ("gzip" if "/" not in name else None)
-            assert fa[name].compression is None  # written from memory: plain
+            assert fb[name].compression is fa[name].compression is None  # plain
             assert np.array_equal(fa[name][()], fb[name][()])
         assert list(fa["signals"]) == list(fb["signals"])
         v = "variants/no plug-in/signals/ym"  # a lazy variant copied block by block

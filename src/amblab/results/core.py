@@ -401,8 +401,12 @@ class Results:
                 f"{window.start_s:g} .. {window.end_s:g} s",
                 f"a span holding >= 2 samples of the run ({t[0]:g} .. {self._end_time_s():g} s)",
             )
-        if is_lazy(self.theta_rad):  # a long run's file: the angle read by parts
-            return self._window_span_by_parts(i0, i1)
+        if is_lazy(self.theta_rad):  # a long run's file: the angle read by parts, once per
+            # span (the file is read-only; the summary and each figure ask for it)
+            memo = self.__dict__.setdefault("_spans", {})
+            if (i0, i1) not in memo:
+                memo[i0, i1] = self._window_span_by_parts(i0, i1)
+            return memo[i0, i1]
         # the window's angle and the sample after it (whole_revolutions reads it)
         theta_w = np.asarray(self.theta_rad[i0 : min(len(t), i1 + 1)])
         theta = theta_w[: i1 - i0]

@@ -115,13 +115,9 @@ def write_root_attrs(f) -> None:
 
 def create_series(f, data: Mapping[str, Any], channels: Mapping[str, Sequence[str]],
                   units: Mapping[str, Sequence[str]], gz: Mapping[str, Any],
-                  chunk_rows: int | None = None, gz_signals: Mapping[str, Any] | None = None
-                  ) -> dict:
+                  chunk_rows: int | None = None) -> dict:
     """Create ``/time_s``, ``/speed_hz``, ``/theta_rad`` and ``/signals/<name>`` (the layout
     above: hard links, dimension scales, ``channels`` / ``units`` attributes).
-
-    ``gz``: the datasets' filters (``compression``, ``compression_opts``, ``shuffle``, or
-    none); ``gz_signals``: those of the ``/signals/<name>`` datasets when they differ.
 
     ``data[name]`` is the array to store, or an int (the width of a signal; 0 for the root
     series): an empty dataset extendable along its first axis, chunked by ``chunk_rows``
@@ -129,14 +125,13 @@ def create_series(f, data: Mapping[str, Any], channels: Mapping[str, Sequence[st
     """
     grp = f.create_group("signals", track_order=True)
 
-    def make(where, name, value, width, filters=gz):
+    def make(where, name, value, width):
         if isinstance(value, int | np.integer) and not isinstance(value, bool):
             shape = (0,) if width is None else (0, width)
             rows = chunk_rows or 4096
             return where.create_dataset(name, shape=shape, maxshape=(None, *shape[1:]),
-                                        dtype=np.float64, chunks=(rows, *shape[1:]),
-                                        **filters)
-        return where.create_dataset(name, data=value, **filters)
+                                        dtype=np.float64, chunks=(rows, *shape[1:]), **gz)
+        return where.create_dataset(name, data=value, **gz)
 
     series = {}
     for name, unit in (("time_s", "s"), ("speed_hz", "Hz"), ("theta_rad", "rad")):
@@ -151,8 +146,7 @@ def create_series(f, data: Mapping[str, Any], channels: Mapping[str, Sequence[st
     names = [k for k in data if k not in ("time_s", "speed_hz", "theta_rad")]
     for name in names:
         value = data[name]
-        ds = make(grp, name, value, int(value) if np.ndim(value) == 0 else None,
-                  gz if gz_signals is None else gz_signals)
+        ds = make(grp, name, value, int(value) if np.ndim(value) == 0 else None)
         ds.attrs["channels"] = _str_array(channels[name])
         ds.attrs["channel_units"] = _str_array(units[name])
         if len(set(units[name])) == 1:  # CF: one units string per variable

@@ -5,9 +5,9 @@ recorded signals, and the speed and angle of the same ticks from the run's input
 and decimates them (:mod:`amblab.scenario.recording`) and appends the recorded ticks to the HDF5
 datasets of the results layout (:func:`amblab.results.io.create_series`: the same dataset
 names, attributes, links and dimension scales as a file written at the end; chunks of
-``buffer_rows`` rows; the time, speed and angle shuffle + gzip, compressed in threads by
-:class:`amblab.results.h5_chunks.ChunkWriter`, the signals too with ``compress``, else
-stored as they are, see :class:`Recorder`). Memory: a few chunks and the filters' states,
+``buffer_rows`` rows written in threads by :class:`amblab.results.h5_chunks.ChunkWriter`;
+with ``compress`` shuffle + gzip, compressed there, else stored as they are, see
+:class:`Recorder`). Memory: a few chunks and the filters' states,
 whatever the duration. Without a file (``h5=None``) the rows go into arrays of the whole
 run's length, allocated at the start.
 
@@ -54,13 +54,12 @@ class Recorder:
     n_rows_total : int, optional
         (In memory.) The number of recorded ticks of the whole run.
     compress : bool
-        (To a file.) gzip the signals too (``[simulation] compress = true``); by default
-        they are stored without filters, as a run written at its end stores them: shuffle
-        + deflate shrinks float64 signals with noise to only 0.81-0.85 of their size, and
-        costs about 25 ms (zlib) or 2.5 ms (ISA-L) per MB written and 3-4 ms per MB at every
-        read of the summary and the figures (an hour of mbc500-lqgi: 4.6 GB of signals,
-        read about ten times). ``time_s``, ``speed_hz`` and ``theta_rad`` are always
-        compressed (to 0.5-11 % of their size).
+        (To a file.) shuffle + gzip every series (``[simulation] compress = true``); by
+        default none, as a run written at its end stores them: gzip shrank the float64
+        signals of mbc500-lqgi with noise only to 0.81-0.85 of their size, and cost about
+        25 ms (zlib) or 2.5 ms (ISA-L) per MB written and 3-4 ms per MB at every read by the
+        summary and the figures (an hour: 5.5 GB, read about ten times); the time, speed
+        and angle (9-200x smaller) cost more to read inflated than the signals plain.
     """
 
     def __init__(self, spec: RecordSpec, names: Sequence[str], channels: Mapping,
@@ -75,12 +74,10 @@ class Recorder:
             gz = {"compression": "gzip", "compression_opts": STREAM_GZIP_LEVEL,
                   "shuffle": True}
             layout = {"time_s": 0, "speed_hz": 0, "theta_rad": 0, **self.widths}
-            self.ds = create_series(h5, layout, channels, units, gz, self.buffer_rows,
-                                    gz_signals=gz if compress else {})
-            self._writer = ChunkWriter(
-                self.ds, self.buffer_rows,
-                {k: STREAM_GZIP_LEVEL if compress or k in ("time_s", "speed_hz", "theta_rad")
-                 else None for k in self.ds})
+            self.ds = create_series(h5, layout, channels, units, gz if compress else {},
+                                    self.buffer_rows)
+            self._writer = ChunkWriter(self.ds, self.buffer_rows,
+                                       STREAM_GZIP_LEVEL if compress else None)
         self._mem = None
         if h5 is None:
             total = int(n_rows_total or 0)
