@@ -86,34 +86,43 @@ def _draw_spectra(fig: Figure, results: RunLike, signal: str) -> None:
     fig.suptitle(_title(results, f"amplitude spectrum of '{signal}' (Hann window)"))
 
 
-#: a lazy series' spectrum over at most this many samples is the exact one of the span (one
-#: span read once for every channel: about 8 bytes per sample and channel, and 30 per sample for
-#: the transform of one channel); a longer span is cut into the fewest
+#: a lazy series' spectrum over at most this many samples is the exact one of the span (read
+#: once per :data:`SPECTRUM_CHANNELS` channels: 8 bytes per sample and channel of the group,
+#: and 30 per sample for the transform of one channel); a longer span is cut into the fewest
 #: equal segments of at most this many samples, and their power spectra averaged
 EXACT_SPECTRUM_ROWS = 1 << 21
+
+
+#: channels of a lazy series read together for a spectrum segment (one walk of the file each
+#: group: 8 bytes per sample and channel of the group in memory, 32 MB for two channels of a
+#: segment of 2^21 samples)
+SPECTRUM_CHANNELS = 2
 
 
 def _segment_spectra(x, a: int, b: int, w: np.ndarray, width: int) -> np.ndarray:
     """:func:`~amblab.analysis.spectrum.amplitude_spectrum` (Hann) of every channel over rows
     ``a .. b - 1`` of a lazy series (the same numbers), with the window ``w`` of that length,
-    ``(bins, width)``: the span read by parts once (a file's chunk holds every channel: one
-    decompression for all of them), then each channel weighted and transformed alone."""
-    cols = np.empty((width, b - a))  # channel by channel, contiguous
-    for p, blk in blocks(x, a, b):
-        cols[:, p - a:p - a + blk.shape[0]] = blk.reshape(blk.shape[0], -1).T
-    if not np.all(np.isfinite(cols)):
-        raise SignalError("x contains NaN or inf")
+    ``(bins, width)``: the span read by parts once per :data:`SPECTRUM_CHANNELS` channels,
+    then each channel weighted and transformed alone."""
     out = None
-    for j in range(width):
-        col = cols[j]
-        col *= w
-        amp = np.abs(np.fft.rfft(col))
-        amp /= w.sum()
-        stop = amp.shape[0] - 1 if (b - a) % 2 == 0 else amp.shape[0]
-        amp[1:stop] *= 2.0  # the negative frequencies folded (amplitude_spectrum)
-        if out is None:
-            out = np.empty((amp.shape[0], width))
-        out[:, j] = amp
+    for j0 in range(0, width, SPECTRUM_CHANNELS):
+        j1 = min(width, j0 + SPECTRUM_CHANNELS)
+        cols = np.empty((j1 - j0, b - a))  # channel by channel, contiguous
+        for p, blk in blocks(x, a, b):
+            cols[:, p - a:p - a + blk.shape[0]] = blk.reshape(blk.shape[0], -1)[:, j0:j1].T
+        if not np.all(np.isfinite(cols)):
+            raise SignalError("x contains NaN or inf")
+        for j in range(j0, j1):
+            col = cols[j - j0]
+            col *= w
+            amp = np.abs(np.fft.rfft(col))
+            amp /= w.sum()
+            stop = amp.shape[0] - 1 if (b - a) % 2 == 0 else amp.shape[0]
+            amp[1:stop] *= 2.0  # the negative frequencies folded (amplitude_spectrum)
+            if out is None:
+                out = np.empty((amp.shape[0], width))
+            out[:, j] = amp
+        del cols
     return out
 
 
