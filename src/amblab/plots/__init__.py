@@ -45,6 +45,7 @@ from ._common import (
     _time_size,
     si_scale,
 )
+from ._series import trim_heap
 from .campbell import CAMPBELL_SIZE, draw_campbell, draw_damping, has_modes
 from .compare import comparison_jobs
 from .loop import draw_bode_controller, draw_nyquist, draw_sensitivity, has_loop, loop_size
@@ -199,6 +200,7 @@ def plot_all(results: RunLike, outdir: str | os.PathLike, *, show: bool = False,
                 fig.clear()
                 del fig
                 gc.collect()
+                trim_heap()
             if progress is not None:
                 progress(len(paths), len(jobs))
         if show:

@@ -26,7 +26,7 @@ from ._common import (
     _title,
     _window_color,
 )
-from ._series import column, is_lazy, mean_abs
+from ._series import column, is_lazy, mean_abs, trim_heap
 
 __all__ = ["plot_spectra"]
 
@@ -143,6 +143,7 @@ def _lazy_spectra(x, span: slice, dt: float, width: int
     for s in range(k):
         a = span.start + s * seg
         power += _segment_spectra(x, a, a + seg, w, width) ** 2
+        trim_heap()  # the segment's parts given back (see trim_heap)
     out = np.sqrt(power / k)
     return f_hz, out, f", rms of {k} spectra of {seg * dt:.4g} s"
 
