@@ -99,11 +99,13 @@ EXACT_SPECTRUM_ROWS = 1 << 21
 SPECTRUM_CHANNELS = 2
 
 
-def _segment_spectra(x, a: int, b: int, w: np.ndarray, width: int) -> np.ndarray:
+def _segment_spectra(x, a: int, b: int, w: np.ndarray, width: int,
+                     power: np.ndarray | None = None) -> np.ndarray | None:
     """:func:`~amblab.analysis.spectrum.amplitude_spectrum` (Hann) of every channel over rows
     ``a .. b - 1`` of a lazy series (the same numbers), with the window ``w`` of that length,
     ``(bins, width)``: the span read by parts once per :data:`SPECTRUM_CHANNELS` channels,
-    then each channel weighted and transformed alone."""
+    then each channel weighted and transformed alone. With ``power`` (bins, width) the
+    squares are added to it in place instead (returns None: no array of the spectra)."""
     out = None
     for j0 in range(0, width, SPECTRUM_CHANNELS):
         j1 = min(width, j0 + SPECTRUM_CHANNELS)
@@ -119,6 +121,9 @@ def _segment_spectra(x, a: int, b: int, w: np.ndarray, width: int) -> np.ndarray
             amp /= w.sum()
             stop = amp.shape[0] - 1 if (b - a) % 2 == 0 else amp.shape[0]
             amp[1:stop] *= 2.0  # the negative frequencies folded (amplitude_spectrum)
+            if power is not None:
+                power[:, j] += amp ** 2
+                continue
             if out is None:
                 out = np.empty((amp.shape[0], width))
             out[:, j] = amp
@@ -142,10 +147,10 @@ def _lazy_spectra(x, span: slice, dt: float, width: int
     power = np.zeros((f_hz.size, width))
     for s in range(k):
         a = span.start + s * seg
-        power += _segment_spectra(x, a, a + seg, w, width) ** 2
+        _segment_spectra(x, a, a + seg, w, width, power)  # power += |A|^2, channel by channel
         trim_heap()  # the segment's parts given back (see trim_heap)
-    out = np.sqrt(power / k)
-    return f_hz, out, f", rms of {k} spectra of {seg * dt:.4g} s"
+    power /= k
+    return f_hz, np.sqrt(power, out=power), f", rms of {k} spectra of {seg * dt:.4g} s"
 
 
 _FLOOR_PERCENTILE = 5.0  # the spectrum's floor: this percentile of its drawn bins [dB]
