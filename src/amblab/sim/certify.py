@@ -32,7 +32,7 @@ from ..linear.block_eig import block_eigvals, spectral_radius
 from .blocks import BLOCKS
 from .built import Program
 from .modes import CIRCLE_TOL, CLUSTER_TOL, Mode, hidden_modes, limiting_mode
-from .simulate import SimState, run_ticks
+from .simulate import SimState, engine_run, run_ticks
 
 __all__ = ["one_step_matrix", "monodromy_matrix", "event_period_ticks", "Certificate",
            "certify", "counter_states", "linearized", "linear_notes", "SpeedRadii", "conclude"]
@@ -61,6 +61,9 @@ def linearized(prog: Program) -> Program:
     """
     if all(BLOCKS[pc.kind].linear for pc in prog.pieces):
         return prog
+    done = prog.__dict__.get("_linearized")  # one copy per program: its engine found once
+    if done is not None:
+        return done
     arrays = dict(prog.arrays)
     arrays["par"] = arrays["par"].copy()
     arrays["ipar"] = arrays["ipar"].copy()
@@ -76,7 +79,10 @@ def linearized(prog: Program) -> Program:
         arrays["par"][p0:p0 + len(lp.par)] = lp.par
         arrays["ipar"][q0:q0 + len(lp.ipar)] = lp.ipar
         pieces[i] = lp
-    return replace(prog, arrays=arrays, pieces=pieces)
+    out = replace(prog, arrays=arrays, pieces=pieces)
+    out.__dict__["_linearized"] = out
+    prog.__dict__["_linearized"] = out
+    return out
 
 
 def linear_notes(prog: Program) -> list[str]:
@@ -224,11 +230,12 @@ def one_step_matrix(prog: Program, speed_hz: float, t_s: float) -> np.ndarray:
         if prog.exogenous else np.zeros(0, np.int64)
     exo = np.zeros((1, len(exo_idx)))
     scratch = np.zeros(prog.scratch_size + 8)
+    run = engine_run(prog, 1)  # the engine chosen once for the n ticks
+    no_rec, rec = np.zeros(0, np.int64), np.zeros((1, 0))
     for j in range(n):
         sim = SimState(np.zeros(n), np.zeros(prog.n_signals))
         sim.state[j] = 1.0
-        run_ticks(prog, 0, 1, float(t_s), sim, exo, exo_idx, one, zero, one, zero,
-                  np.zeros(0, np.int64), np.zeros((1, 0)), scratch, 0)
+        run(0, 1, float(t_s), sim, exo, exo_idx, one, zero, one, zero, no_rec, rec, scratch, 0)
         m[:, j] = sim.state
     return m
 

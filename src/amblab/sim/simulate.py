@@ -14,7 +14,7 @@ from .blocks import BLOCKS
 from .built import Program
 
 __all__ = ["simulate", "simulate_chunks", "Chunk", "RunEnd", "SimState", "initial_state",
-           "run_ticks", "stop_error", "engine_for", "SPECIALIZE_ABOVE", "C_ABOVE",
+           "run_ticks", "engine_run", "stop_error", "engine_for", "SPECIALIZE_ABOVE", "C_ABOVE",
            "C_COLD_COMPILES", "ENGINES"]
 
 CHECK_EVERY = 1000  # ticks between checks of the state for NaN/inf
@@ -28,9 +28,12 @@ ENGINES = ("auto", "c", "numba")
 #: where numba's kernel is compiled: the C compile (0.15-0.8 s) pays for itself there
 C_ABOVE = 4_000_000
 #: ``engine="auto"``, numba's kernel of the program's kinds not compiled yet: the C engine
-#: for the first this many programs a process compiles, then numba's kernel (compiled once
-#: per machine, for every program of those kinds: a sweep of new programs does not compile
-#: one library per run)
+#: for the first this many programs of those kinds (the same opcodes) a process compiles,
+#: then numba's kernel (compiled once per machine, for every program of those kinds: a sweep
+#: of new programs does not compile one library per run). Counted per kinds, not per
+#: process: a process that runs programs of many kinds (a session of scenarios, a test
+#: suite) compiles a library of each (0.15-0.8 s) instead of a numba kernel of each kinds
+#: (seconds each) once it has compiled this many libraries of any kinds
 C_COLD_COMPILES = 8
 
 
@@ -111,7 +114,8 @@ def engine_for(prog: Program, n_ticks: int, engine: str = "auto", kernel: str = 
     the program's library is built (this process or on disk) or for a call of at least
     :data:`C_ABOVE` piece-ticks, numba where its kernel of the program's kinds is compiled
     (this process or on disk), C while this process has compiled fewer than
-    :data:`C_COLD_COMPILES` libraries, numba after. Both engines compute the same
+    :data:`C_COLD_COMPILES` libraries of programs of the same kinds (opcodes), numba
+    after. Both engines compute the same
     operations in the same order: the results are bit-identical.
     """
     if engine not in ENGINES:
@@ -133,7 +137,7 @@ def engine_for(prog: Program, n_ticks: int, engine: str = "auto", kernel: str = 
         return "c"
     if _numba_ready(prog):
         return "numba"
-    return "c" if compiles_done() < C_COLD_COMPILES else "numba"
+    return "c" if compiles_done(prog) < C_COLD_COMPILES else "numba"
 
 
 def _c_run(prog: Program, engine: str):
@@ -163,20 +167,57 @@ def run_ticks(prog: Program, k0: int, k1: int, t_base: float, sim: SimState, exo
     the block kinds it uses). ``engine``: ``"auto"``, ``"c"`` or ``"numba"``
     (:func:`engine_for`; a given ``kern`` is numba).
     """
+    return engine_run(prog, k1 - k0, engine, kern)(
+        k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas, rec_idx, rec,
+        scratch, check_every, info, row0)
+
+
+def engine_run(prog: Program, n_ticks: int, engine: str = "auto", kern=None
+               ) -> Callable[..., int]:
+    """:func:`run_ticks` of ``prog`` with its engine chosen once, for calls of ``n_ticks``
+    ticks: ``run(k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas,
+    rec_idx, rec, scratch, check_every, info=None, row0=0) -> status``.
+
+    For a caller that makes many short calls of one program (the tick maps: one call per
+    state): the choice (:func:`engine_for`) and the C library's look-up are made once, not
+    per call; each call computes what :func:`run_ticks` computes.
+    """
     a = prog.arrays
-    if info is None:
-        info = np.zeros(K.INFO_SIZE, np.int64)
-    if kern is None and engine_for(prog, k1 - k0, engine) == "c":
-        run = _c_run(prog, engine)
-        if run is not None:
-            return run(k0, k1, prog.dt, t_base, sim.sig, sim.state, exo, exo_idx, speed,
-                       theta, speed_meas, theta_meas, rec_idx, rec, info, check_every, row0)
-    shared = np.zeros(K.SHARED_SIZE)
-    run = kern or K.kernel_of(prog)
-    return run(k0, k1, prog.dt, t_base, sim.sig, sim.state, a["ops"], a["feed"], a["order"],
-               a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"], a["p_ptr"], a["par"],
-               a["q_ptr"], a["ipar"], a["s_ptr"], exo, exo_idx, speed, theta, speed_meas,
-               theta_meas, rec_idx, rec, scratch, shared, info, check_every, row0)
+    crun = None
+    if kern is None and engine_for(prog, n_ticks, engine) == "c":
+        crun = _c_run(prog, engine)
+    if crun is not None:
+        def run_c(k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas,
+                  rec_idx, rec, scratch, check_every, info=None, row0=0) -> int:
+            if info is None:
+                info = np.zeros(K.INFO_SIZE, np.int64)
+            return crun(k0, k1, prog.dt, t_base, sim.sig, sim.state, exo, exo_idx, speed,
+                        theta, speed_meas, theta_meas, rec_idx, rec, info, check_every, row0)
+        return run_c
+    kernel = kern or K.kernel_of(prog)
+
+    def run_numba(k0, k1, t_base, sim, exo, exo_idx, speed, theta, speed_meas, theta_meas,
+                  rec_idx, rec, scratch, check_every, info=None, row0=0) -> int:
+        if info is None:
+            info = np.zeros(K.INFO_SIZE, np.int64)
+        shared = np.zeros(K.SHARED_SIZE)
+        exo, exo_idx, speed, theta, speed_meas, theta_meas, rec_idx = (
+            _writable(x) for x in (exo, exo_idx, speed, theta, speed_meas, theta_meas,
+                                   rec_idx))
+        return kernel(k0, k1, prog.dt, t_base, sim.sig, sim.state, a["ops"], a["feed"],
+                      a["order"], a["in_ptr"], a["in_idx"], a["out_ptr"], a["out_idx"],
+                      a["p_ptr"], a["par"], a["q_ptr"], a["ipar"], a["s_ptr"], exo, exo_idx,
+                      speed, theta, speed_meas, theta_meas, rec_idx, rec, scratch, shared,
+                      info, check_every, row0)
+    return run_numba
+
+
+def _writable(a):
+    """``a``, or a writable copy of a read-only array (a ``broadcast_to`` view, an HDF5
+    read): numba types a read-only array apart, so each read-only combination of the
+    kernel's inputs would be another compilation of the kernel (seconds to a minute); the
+    kernel only reads these arrays, so the copy computes the same."""
+    return a.copy() if isinstance(a, np.ndarray) and not a.flags.writeable else a
 
 
 def stop_error(prog: Program, status: int, info: np.ndarray, t_base: float = 0.0,
@@ -230,6 +271,13 @@ def _choose_kernel(prog: Program, kernel: str, n_steps: int, exo_idx, rec_idx):
     return memo[key]
 
 
+def _all_finite(arr: np.ndarray) -> bool:
+    """True when every element is finite: the sum of the elements first (one pass, no
+    temporary array; a NaN or an infinity makes it non-finite), element by element only
+    when that sum is not finite (finite values whose sum overflows)."""
+    return bool(np.isfinite(np.sum(arr))) or bool(np.all(np.isfinite(arr)))
+
+
 def _series(name: str, x, n: int, default: float | np.ndarray | None) -> np.ndarray:
     if x is None:
         if default is None:
@@ -240,15 +288,18 @@ def _series(name: str, x, n: int, default: float | np.ndarray | None) -> np.ndar
         arr = np.full(n, float(arr))
     if arr.shape != (n,):
         raise ConfigError(name, arr.shape, f"shape ({n},)")
-    bad = ~np.isfinite(arr)
-    if bad.any():
+    if not _all_finite(arr):
+        bad = ~np.isfinite(arr)
         raise SignalError(f"{name} has a non-finite value at sample {int(np.argmax(bad))}")
     return np.ascontiguousarray(arr)
 
 
-def _exo_rows(prog: Program, exo: Mapping[str, np.ndarray], k0: int, n: int) -> np.ndarray:
+def _exo_rows(prog: Program, exo: Mapping[str, np.ndarray], k0: int, n: int,
+              blocks: bool = False) -> np.ndarray | list[np.ndarray]:
     """The exogenous signals of ticks ``k0 .. k0 + n - 1`` side by side ``(n, width)``, in
-    the program's order, each checked (present, shape ``(n, width)``, finite)."""
+    the program's order, each checked (present, shape ``(n, width)``, finite); ``blocks``:
+    the list of the signals' arrays ``(n, width)`` instead (the C engine reads them where
+    they are, :func:`_stacked` makes the array)."""
     cols = []
     for name in prog.exogenous:
         w = prog.width(name)
@@ -259,12 +310,19 @@ def _exo_rows(prog: Program, exo: Mapping[str, np.ndarray], k0: int, n: int) -> 
             arr = arr[:, None]
         if arr.shape != (n, w):
             raise ConfigError(f"exo.{name}", arr.shape, f"shape ({n}, {w})")
-        if not np.all(np.isfinite(arr)):
+        if not _all_finite(arr):
             bad = np.argwhere(~np.isfinite(arr))[0]
             raise SignalError(f"exogenous signal {name!r} channel {int(bad[1])} is not finite "
                               f"at sample {k0 + int(bad[0])} "
                               f"(t = {k0 * prog.dt + bad[0] * prog.dt:.6g} s)")
-        cols.append(arr)
+        cols.append(np.ascontiguousarray(arr))
+    return cols if blocks else _stacked(cols, n)
+
+
+def _stacked(cols, n: int) -> np.ndarray:
+    """The exogenous blocks of :func:`_exo_rows` as one array ``(n, width)`` (numba's)."""
+    if not isinstance(cols, list):
+        return cols
     return np.ascontiguousarray(np.hstack(cols)) if cols else np.zeros((n, 0))
 
 
@@ -339,7 +397,8 @@ def simulate(prog: Program, n_steps: int, *, exo: Mapping[str, np.ndarray] | Non
     unknown = set(exo) - set(prog.exogenous)
     if unknown:
         raise ConfigError("exo", sorted(unknown), f"exogenous signals among {prog.exogenous}")
-    exo_arr = _exo_rows(prog, exo, 0, n_steps)
+    c_first = engine_for(prog, n_steps, engine, kernel) == "c"  # blocks, not stacked
+    exo_arr = _exo_rows(prog, exo, 0, n_steps, blocks=c_first)
     exo_idx = _exo_index(prog)
     speed = _series("speed_hz", speed_hz, n_steps, 0.0)
     theta = _series("theta_rad", theta_rad, n_steps, 0.0)
@@ -397,10 +456,12 @@ def _drive(prog: Program, n_steps: int, fetch, rec_idx, exo_idx, rec, emit, st: 
             status = crun(k, k1, prog.dt, 0.0, st.sig, st.state, exo_arr, exo_idx, speed,
                           theta, speed_m, theta_m, rec_idx, rec, info, CHECK_EVERY, row0)
         elif spec is None:
+            exo_arr = _stacked(exo_arr, k1 - row0)
             status = run_ticks(prog, k, k1, 0.0, st, exo_arr, exo_idx, speed, theta, speed_m,
                                theta_m, rec_idx, rec, scratch, CHECK_EVERY, info, row0,
                                engine="numba")
         else:
+            exo_arr = _stacked(exo_arr, k1 - row0)
             a = prog.arrays
             status = spec(k, k1, prog.dt, 0.0, st.sig, st.state, a["par"], a["ipar"],
                           a["in_idx"], a["out_idx"], exo_arr, speed, theta, speed_m, theta_m,
@@ -512,10 +573,12 @@ def simulate_chunks(prog: Program, n_steps: int, source: Callable[[int, int], Ch
     m = max(1, min(int(chunk_steps), n_steps))
     rec = np.zeros((m, len(rec_idx_arr)))
 
+    c_first = engine_for(prog, n_steps, engine, kernel) == "c"  # blocks, not stacked
+
     def fetch(k0, k1):
         c = source(k0, k1)
         n = k1 - k0
-        exo_arr = _exo_rows(prog, c.exo, k0, n)
+        exo_arr = _exo_rows(prog, c.exo, k0, n, blocks=c_first)
         sp = _series("speed_hz", c.speed_hz, n, 0.0)
         th = _series("theta_rad", c.theta_rad, n, 0.0)
         return (exo_arr, sp, th, _series("speed_meas_hz", c.speed_meas_hz, n, sp),
