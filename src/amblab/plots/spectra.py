@@ -26,7 +26,7 @@ from ._common import (
     _title,
     _window_color,
 )
-from ._series import column, is_lazy, mean_abs
+from ._series import column, is_lazy, mean_abs, trim_heap
 
 __all__ = ["plot_spectra"]
 
@@ -86,28 +86,49 @@ def _draw_spectra(fig: Figure, results: RunLike, signal: str) -> None:
     fig.suptitle(_title(results, f"amplitude spectrum of '{signal}' (Hann window)"))
 
 
-#: a lazy series' spectrum over at most this many samples is the exact one of the span (one
-#: channel at a time: about 30 bytes per sample); a longer span is cut into the fewest
+#: a lazy series' spectrum over at most this many samples is the exact one of the span (read
+#: once per :data:`SPECTRUM_CHANNELS` channels: 8 bytes per sample and channel of the group,
+#: and 30 per sample for the transform of one channel); a longer span is cut into the fewest
 #: equal segments of at most this many samples, and their power spectra averaged
 EXACT_SPECTRUM_ROWS = 1 << 21
 
 
-def _channel_spectrum(x, j: int, a: int, b: int, w: np.ndarray, dt: float) -> np.ndarray:
-    """:func:`~amblab.analysis.spectrum.amplitude_spectrum` (Hann) of channel ``j`` over rows
-    ``a .. b - 1`` of a lazy series (the same numbers), with the window ``w`` of that length:
-    the channel read by parts into one array, weighted and transformed in place."""
-    col = np.empty(b - a)
-    for p, blk in blocks(x, a, b):
-        col[p - a:p - a + blk.shape[0]] = blk.reshape(blk.shape[0], -1)[:, j]
-    if not np.all(np.isfinite(col)):
-        raise SignalError("x contains NaN or inf")
-    col *= w
-    amp = np.abs(np.fft.rfft(col))
-    del col
-    amp /= w.sum()
-    stop = amp.shape[0] - 1 if (b - a) % 2 == 0 else amp.shape[0]
-    amp[1:stop] *= 2.0  # the negative frequencies folded (amplitude_spectrum)
-    return amp
+#: channels of a lazy series read together for a spectrum segment (one walk of the file each
+#: group: 8 bytes per sample and channel of the group in memory, 32 MB for two channels of a
+#: segment of 2^21 samples)
+SPECTRUM_CHANNELS = 2
+
+
+def _segment_spectra(x, a: int, b: int, w: np.ndarray, width: int,
+                     power: np.ndarray | None = None) -> np.ndarray | None:
+    """:func:`~amblab.analysis.spectrum.amplitude_spectrum` (Hann) of every channel over rows
+    ``a .. b - 1`` of a lazy series (the same numbers), with the window ``w`` of that length,
+    ``(bins, width)``: the span read by parts once per :data:`SPECTRUM_CHANNELS` channels,
+    then each channel weighted and transformed alone. With ``power`` (bins, width) the
+    squares are added to it in place instead (returns None: no array of the spectra)."""
+    out = None
+    for j0 in range(0, width, SPECTRUM_CHANNELS):
+        j1 = min(width, j0 + SPECTRUM_CHANNELS)
+        cols = np.empty((j1 - j0, b - a))  # channel by channel, contiguous
+        for p, blk in blocks(x, a, b):
+            cols[:, p - a:p - a + blk.shape[0]] = blk.reshape(blk.shape[0], -1)[:, j0:j1].T
+        if not np.all(np.isfinite(cols)):
+            raise SignalError("x contains NaN or inf")
+        for j in range(j0, j1):
+            col = cols[j - j0]
+            col *= w
+            amp = np.abs(np.fft.rfft(col))
+            amp /= w.sum()
+            stop = amp.shape[0] - 1 if (b - a) % 2 == 0 else amp.shape[0]
+            amp[1:stop] *= 2.0  # the negative frequencies folded (amplitude_spectrum)
+            if power is not None:
+                power[:, j] += amp ** 2
+                continue
+            if out is None:
+                out = np.empty((amp.shape[0], width))
+            out[:, j] = amp
+        del cols
+    return out
 
 
 def _lazy_spectra(x, span: slice, dt: float, width: int
@@ -121,18 +142,15 @@ def _lazy_spectra(x, span: slice, dt: float, width: int
     seg = n // k
     w = _window("hann", seg)
     f_hz = np.fft.rfftfreq(seg, dt)
-    out = np.empty((f_hz.size, width))
-    for j in range(width):
-        if k == 1:
-            out[:, j] = _channel_spectrum(x, j, span.start, span.stop, w, dt)
-            continue
-        power = np.zeros(f_hz.size)
-        for s in range(k):
-            a = span.start + s * seg
-            power += _channel_spectrum(x, j, a, a + seg, w, dt) ** 2
-        out[:, j] = np.sqrt(power / k)
-    note = "" if k == 1 else f", rms of {k} spectra of {seg * dt:.4g} s"
-    return f_hz, out, note
+    if k == 1:
+        return f_hz, _segment_spectra(x, span.start, span.stop, w, width), ""
+    power = np.zeros((f_hz.size, width))
+    for s in range(k):
+        a = span.start + s * seg
+        _segment_spectra(x, a, a + seg, w, width, power)  # power += |A|^2, channel by channel
+        trim_heap()  # the segment's parts given back (see trim_heap)
+    power /= k
+    return f_hz, np.sqrt(power, out=power), f", rms of {k} spectra of {seg * dt:.4g} s"
 
 
 _FLOOR_PERCENTILE = 5.0  # the spectrum's floor: this percentile of its drawn bins [dB]

@@ -234,12 +234,18 @@ class Results:
         """Raise :class:`~amblab.errors.SignalError` if any recorded value is NaN or inf.
 
         The message names the signal, the channel, how many values and the first time [s].
+        A lazy Results reads a file opened read-only: once checked it is not read again for
+        this (the summary and the figures of a long run each asked for a walk of the file).
         """
         from ..analysis.streaming import check_finite_blocks
 
         if not self.lazy:  # a file amblab wrote was checked as it was written
             self._validate()
+        elif self.__dict__.get("_finite_checked"):
+            return
         check_finite_blocks(self)  # by blocks, arrays or the file
+        if self.lazy:
+            self.__dict__["_finite_checked"] = True
 
     @property
     def lazy(self) -> bool:
@@ -395,8 +401,12 @@ class Results:
                 f"{window.start_s:g} .. {window.end_s:g} s",
                 f"a span holding >= 2 samples of the run ({t[0]:g} .. {self._end_time_s():g} s)",
             )
-        if is_lazy(self.theta_rad):  # a long run's file: the angle read by parts
-            return self._window_span_by_parts(i0, i1)
+        if is_lazy(self.theta_rad):  # a long run's file: the angle read by parts, once per
+            # span (the file is read-only; the summary and each figure ask for it)
+            memo = self.__dict__.setdefault("_spans", {})
+            if (i0, i1) not in memo:
+                memo[i0, i1] = self._window_span_by_parts(i0, i1)
+            return memo[i0, i1]
         # the window's angle and the sample after it (whole_revolutions reads it)
         theta_w = np.asarray(self.theta_rad[i0 : min(len(t), i1 + 1)])
         theta = theta_w[: i1 - i0]
@@ -461,16 +471,19 @@ class Results:
         else:
             entry["whole_revolutions"] = None
             entry["harmonics_note"] = reason
-        entry["signals"] = {name: self._signal_summary(name, span, reason)
+        from ..analysis.streaming import window_stats_all
+
+        # RMS, peak, harmonics of every summarized signal in one walk by blocks (of the file
+        # for a lazy Results)
+        stats = window_stats_all(self, list(self.summarized), span, reason)
+        entry["signals"] = {name: self._signal_summary(name, stats[name])
                             for name in self.summarized}
         return entry
 
-    def _signal_summary(self, name: str, span: slice, reason: str | None) -> dict[str, Any]:
-        """RMS, peak and harmonics of each channel of one signal over a window's span."""
-        from ..analysis.streaming import window_stats
-
-        # RMS, peak, harmonics by blocks (of the file for a lazy Results)
-        r, p, c, note = window_stats(self, name, span, reason)
+    def _signal_summary(self, name: str, stats: tuple) -> dict[str, Any]:
+        """RMS, peak and harmonics of each channel of one signal over a window's span
+        (``stats``: :func:`amblab.analysis.streaming.window_stats_all`'s entry)."""
+        r, p, c, note = stats
         chans: dict[str, Any] = {}
         for j, (ch, unit) in enumerate(zip(self.channels[name], self.units[name],
                                            strict=True)):
