@@ -17,6 +17,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -36,13 +37,32 @@ def _start(args: list[str], cwd: Path) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
-def _interrupt_when(proc: subprocess.Popen, ready, signum: int, timeout_s: float = 240.0
-                    ) -> tuple[int, str]:
-    """Send ``signum`` once ``ready()`` holds (polled every 10 ms); the exit code and stderr."""
+class _Lines:
+    """stderr of a command read line by line as it comes (a thread), so a test can send its
+    signal when a given line has been printed."""
+
+    def __init__(self, proc: subprocess.Popen) -> None:
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=lambda: self.lines.extend(proc.stderr),
+                                        daemon=True)
+        self._thread.start()
+
+    def seen(self, *parts: str) -> bool:
+        return any(all(p in line for p in parts) for line in list(self.lines))
+
+    def text(self) -> str:
+        self._thread.join(timeout=30)
+        return "".join(self.lines)
+
+
+def _interrupt_when(proc: subprocess.Popen, ready, signum: int, timeout_s: float = 240.0,
+                    stderr: _Lines | None = None) -> tuple[int, str]:
+    """Send ``signum`` once ``ready()`` holds (polled every 10 ms); the exit code and stderr
+    (read by ``stderr`` when given)."""
     t0 = time.monotonic()
     while not ready():
         if proc.poll() is not None:
-            out, err = proc.communicate()
+            err = stderr.text() if stderr else proc.communicate()[1]
             pytest.fail(f"the command ended (exit {proc.returncode}) before the phase under "
                         f"test: {err[-2000:]}")
         if time.monotonic() - t0 > timeout_s:
@@ -51,7 +71,11 @@ def _interrupt_when(proc: subprocess.Popen, ready, signum: int, timeout_s: float
         time.sleep(0.01)
     proc.send_signal(signum)
     try:
-        _out, err = proc.communicate(timeout=120)
+        if stderr is None:
+            _out, err = proc.communicate(timeout=120)
+        else:
+            proc.wait(timeout=120)
+            err = stderr.text()
     except subprocess.TimeoutExpired:
         proc.kill()
         pytest.fail("the command did not end after the signal")
@@ -89,11 +113,12 @@ def test_run_interrupted_in_the_simulation_leaves_nothing(tmp_path, signum):
     scn = _short(tmp_path, 200.0)
     before = _listing(tmp_path)
     proc = _start(["run", str(scn), "--out", str(tmp_path / "o"), "--no-plots"], tmp_path)
-    t_start = time.monotonic()
+    err_lines = _Lines(proc)
 
-    def simulating() -> bool:  # the progress line shows the run has started ticking
-        return time.monotonic() - t_start > 6.0
-    code, err = _interrupt_when(proc, simulating, signum)
+    def simulating() -> bool:  # the progress line shows the run has started ticking (a
+        # simulated 200 s takes about 2 s of the C engine: a time after the start would miss it)
+        return err_lines.seen("%", "/200.00 s")
+    code, err = _interrupt_when(proc, simulating, signum, stderr=err_lines)
     _assert_interrupted(code, err, signum)
     assert "no results were written" in err
     assert _listing(tmp_path) == before
