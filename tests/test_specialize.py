@@ -67,8 +67,9 @@ def _run(prog, exo, kernel):
 
 
 #: the specialized kernels are compiled for groups of cases: the compilation of one function
-#: grows faster than its length (every case at once 58 s, a quarter 5 s: notes/suite-time.md)
-GROUPS = 4
+#: grows faster than its length (every case at once 58 s, a quarter 5 s: notes/suite-time.md;
+#: 8 groups since flex_rotor and the adaptive nl_rotor: 4 groups took 24 + 56 + 18 + <5 s)
+GROUPS = 8
 
 
 @pytest.fixture(scope="module")
